@@ -1,0 +1,1 @@
+"""exogait.control"""

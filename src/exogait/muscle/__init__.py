@@ -1,0 +1,1 @@
+"""exogait.muscle"""
