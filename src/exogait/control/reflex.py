@@ -1,0 +1,598 @@
+r"""Muscle reflex model: the paper's eqs. (1)-(8) (section 2.2.1), 29 parameters.
+
+Conventions
+-----------
+Muscles, per leg, in this order (``TA`` .. ``ILI`` = 0 .. 6); right leg first, so the global
+muscle index is ``side * 7 + m`` with ``side`` 0 = right, 1 = left.
+
+Angles are in the reference (OpenSim, H0914) convention:
+
+* ``q_UB`` is ``pelvis_tilt``: counter-clockwise positive seen from the right, i.e. **positive =
+  trunk leaning backward**, negative = forward lean; ``dq_UB`` its rate (rad/s).
+* ``q_knee`` is ``knee_angle``: **negative = flexion**, 0 = straight; ``dq_knee > 0`` means the knee
+  is extending.
+
+With these conventions the paper's eqs. (6)-(8) are used exactly as printed, and the reference
+upper-body angle ``q0_UB`` is stored in the same convention: the Geyer-Herr value of 0.105 rad of
+forward lean (NOTES 17) is ``q0_UB = -0.105``. Then HAM and GLU (eqs. 6, 7, stance) excite more
+when the trunk pitches forward of ``q0_UB`` (``q_UB - q0_UB < 0``) and the stance ILI (eq. 8)
+when it pitches backward.
+
+Normalized quantities: ``l~ = l_M / l_opt`` (fiber length over optimal fiber length) and
+``F~ = F_T / F_opt`` (tendon force over optimal, i.e. maximum isometric, force). All gains are
+positive numbers; the equations carry the signs (NOTES 17).
+
+Equations
+---------
+``{x}_+ = max(x, 0)``; every excitation is finally clipped to ``[0, 1]``. Phases: ES early
+stance, LS late stance, LO liftoff, SW early swing, LA landing (:mod:`exogait.control.phases`).
+
+(1) ``TA  = {K_L_TA (l~_TA - l0_TA) - K_F_TA F~_SOL}_+`` in every phase.
+
+(2) ``SOL = {K_F_SOL F~_SOL}_+`` in ES/LS/LO; 0 in SW/LA.
+
+(3) ``GAS = {K_F_GAS F~_GAS}_+`` in ES/LS/LO; 0 in SW/LA.
+
+(4) ``FEM = {C1_FEM + xi K_F1_FEM F~_FEM}_+`` in ES; ``{C1_FEM + xi K_F2_FEM F~_FEM}_+`` in LS;
+    ``{C2_FEM}_+`` in LO/SW/LA.
+
+(5) ``xi = 0`` when the knee is nearly straight, i.e. its flexion ``-q_knee`` is less than
+    ``q_knee_threshold`` (a positive flexion angle, rad), **and** it is extending
+    (``dq_knee > 0``); ``xi = 1`` otherwise. This is the Geyer-Herr intent (NOTES 10), written with
+    explicit signs: the paper's formula is in the flexion-negative convention while its text calls
+    flexion positive. At exactly the threshold flexion, ``xi = 1``.
+
+(6) ``HAM = {C_HAM - K_q_HAM (q_UB - q0_UB) - K_dq_HAM dq_UB}_+`` in ES/LS; 0 in LO/SW;
+    ``{C_HAM + K_F_HAM F~_GLU}_+`` in LA (the paper feeds the GLU force to HAM here).
+
+(7) ``GLU = {C_GLU - K_q_GLU (q_UB - q0_UB) - K_dq_GLU dq_UB}_+`` in ES/LS; 0 in LO;
+    ``{K_F_GLU F~_GLU}_+`` in SW/LA.
+
+(8) ``ILI = {C1_ILI + K_q1_ILI (q_UB - q0_UB) + K_dq1_ILI dq_UB}_+`` in ES/LS; ``C2_ILI`` in LO;
+    ``{K_L1_ILI (l~_ILI - l0_ILI) - K_q2_ILI (q_UB - q0_UB) - K_dq2_ILI dq_UB
+    - K_L2_ILI (l~_HAM - l0_HAM)}_+`` in SW/LA. The swing reference angle, ``q1_UB`` in the
+    paper, is not one of the 29 parameters; ``q0_UB`` is used (NOTES 11).
+
+Neural delays (NOTES 18; the paper's equations have none): each feedback loop reads the sensor
+vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
+
+* ``DELAY_ANKLE`` (0): TA, SOL, GAS loops -- ``l~_TA``, ``F~_SOL``, ``F~_GAS``;
+* ``DELAY_KNEE`` (1): FEM loop -- ``F~_FEM`` and the knee angle and rate used by ``xi``;
+* ``DELAY_HIP`` (2): HAM, GLU, ILI loops -- ``q_UB``, ``dq_UB``, ``F~_GLU``, ``l~_ILI``,
+  ``l~_HAM``.
+
+The gait phases themselves are used without delay.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numba import njit
+
+from exogait.errors import ExogaitError
+
+# --------------------------------------------------------------------------------------------
+# Muscles and excitations
+# --------------------------------------------------------------------------------------------
+TA = 0
+SOL = 1
+GAS = 2
+FEM = 3
+HAM = 4
+GLU = 5
+ILI = 6
+MUSCLE_NAMES: tuple[str, ...] = ("TA", "SOL", "GAS", "FEM", "HAM", "GLU", "ILI")
+N_MUSCLES_PER_LEG = 7
+N_EXCITATIONS = 14
+"""Length of the excitation vector: right leg muscles 0..6, then left leg 7..13."""
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+# --------------------------------------------------------------------------------------------
+PARAM_NAMES: tuple[str, ...] = (
+    "K_L_TA",
+    "l0_TA",
+    "K_F_TA",
+    "K_F_SOL",
+    "K_F_GAS",
+    "C1_FEM",
+    "K_F1_FEM",
+    "K_F2_FEM",
+    "C2_FEM",
+    "q_knee_threshold",
+    "C_HAM",
+    "K_q_HAM",
+    "K_dq_HAM",
+    "K_F_HAM",
+    "C_GLU",
+    "K_q_GLU",
+    "K_dq_GLU",
+    "K_F_GLU",
+    "C1_ILI",
+    "K_q1_ILI",
+    "K_dq1_ILI",
+    "C2_ILI",
+    "K_L1_ILI",
+    "l0_ILI",
+    "K_q2_ILI",
+    "K_dq2_ILI",
+    "K_L2_ILI",
+    "l0_HAM",
+    "q0_UB",
+)
+"""The paper's 29 reflex parameters (the vector ``w``), in array order."""
+N_PARAMS = 29
+
+# Indices into ``w`` (compile-time constants for the numba kernel).
+P_K_L_TA = 0
+P_L0_TA = 1
+P_K_F_TA = 2
+P_K_F_SOL = 3
+P_K_F_GAS = 4
+P_C1_FEM = 5
+P_K_F1_FEM = 6
+P_K_F2_FEM = 7
+P_C2_FEM = 8
+P_Q_KNEE_THRESHOLD = 9
+P_C_HAM = 10
+P_K_Q_HAM = 11
+P_K_DQ_HAM = 12
+P_K_F_HAM = 13
+P_C_GLU = 14
+P_K_Q_GLU = 15
+P_K_DQ_GLU = 16
+P_K_F_GLU = 17
+P_C1_ILI = 18
+P_K_Q1_ILI = 19
+P_K_DQ1_ILI = 20
+P_C2_ILI = 21
+P_K_L1_ILI = 22
+P_L0_ILI = 23
+P_K_Q2_ILI = 24
+P_K_DQ2_ILI = 25
+P_K_L2_ILI = 26
+P_L0_HAM = 27
+P_Q0_UB = 28
+
+PARAM_UNITS: dict[str, str] = {
+    "K_L_TA": "1 (per normalized length)",
+    "l0_TA": "1 (l_M/l_opt)",
+    "K_F_TA": "1 (per normalized force)",
+    "K_F_SOL": "1 (per normalized force)",
+    "K_F_GAS": "1 (per normalized force)",
+    "C1_FEM": "1 (excitation)",
+    "K_F1_FEM": "1 (per normalized force)",
+    "K_F2_FEM": "1 (per normalized force)",
+    "C2_FEM": "1 (excitation)",
+    "q_knee_threshold": "rad (knee flexion, positive)",
+    "C_HAM": "1 (excitation)",
+    "K_q_HAM": "1/rad",
+    "K_dq_HAM": "s/rad",
+    "K_F_HAM": "1 (per normalized force)",
+    "C_GLU": "1 (excitation)",
+    "K_q_GLU": "1/rad",
+    "K_dq_GLU": "s/rad",
+    "K_F_GLU": "1 (per normalized force)",
+    "C1_ILI": "1 (excitation)",
+    "K_q1_ILI": "1/rad",
+    "K_dq1_ILI": "s/rad",
+    "C2_ILI": "1 (excitation)",
+    "K_L1_ILI": "1 (per normalized length)",
+    "l0_ILI": "1 (l_M/l_opt)",
+    "K_q2_ILI": "1/rad",
+    "K_dq2_ILI": "s/rad",
+    "K_L2_ILI": "1 (per normalized length)",
+    "l0_HAM": "1 (l_M/l_opt)",
+    "q0_UB": "rad (pelvis_tilt; negative = forward lean)",
+}
+"""Unit of each parameter (``1`` = dimensionless)."""
+
+INITIAL_PARAMS: dict[str, float] = {
+    "K_L_TA": 1.1,
+    "l0_TA": 0.71,
+    "K_F_TA": 0.3,
+    "K_F_SOL": 1.2,
+    "K_F_GAS": 1.1,
+    "C1_FEM": 0.09,
+    "K_F1_FEM": 1.15,
+    "K_F2_FEM": 1.15,
+    "C2_FEM": 0.0,
+    "q_knee_threshold": math.radians(10.0),
+    "C_HAM": 0.05,
+    "K_q_HAM": 1.91,
+    "K_dq_HAM": 0.25,
+    "K_F_HAM": 0.65,
+    "C_GLU": 0.05,
+    "K_q_GLU": 1.91,
+    "K_dq_GLU": 0.25,
+    "K_F_GLU": 0.4,
+    "C1_ILI": 0.05,
+    "K_q1_ILI": 1.91,
+    "K_dq1_ILI": 0.25,
+    "C2_ILI": 0.25,
+    "K_L1_ILI": 0.35,
+    "l0_ILI": 0.6,
+    "K_q2_ILI": 1.15,
+    "K_dq2_ILI": 0.25,
+    "K_L2_ILI": 4.0,
+    "l0_HAM": 0.85,
+    "q0_UB": -0.105,
+}
+"""Initial parameters (NOTES 17: Geyer-Herr values from SCONE's GH2010 controller).
+
+``q_knee_threshold`` is 10 deg of flexion in rad; ``q0_UB = -0.105`` rad is 0.105 rad of
+forward lean in the pelvis_tilt convention.
+"""
+
+# --------------------------------------------------------------------------------------------
+# Sensor vector layout
+# --------------------------------------------------------------------------------------------
+# Per-leg block offsets; the index of a leg sensor is ``side * N_LEG_SENSORS + offset``.
+S_L_TA = 0
+"""Offset: TA normalized fiber length l_M/l_opt."""
+S_L_HAM = 1
+"""Offset: HAM normalized fiber length l_M/l_opt."""
+S_L_ILI = 2
+"""Offset: ILI normalized fiber length l_M/l_opt."""
+S_F_SOL = 3
+"""Offset: SOL normalized tendon force F_T/F_opt."""
+S_F_GAS = 4
+"""Offset: GAS normalized tendon force F_T/F_opt."""
+S_F_FEM = 5
+"""Offset: FEM normalized tendon force F_T/F_opt."""
+S_F_GLU = 6
+"""Offset: GLU normalized tendon force F_T/F_opt."""
+S_Q_KNEE = 7
+"""Offset: knee angle, rad, reference convention (negative = flexion)."""
+S_DQ_KNEE = 8
+"""Offset: knee angular velocity, rad/s (positive = extending)."""
+N_LEG_SENSORS = 9
+"""Number of sensors per leg."""
+S_Q_UB = 2 * N_LEG_SENSORS
+"""Global index: upper-body angle q_UB = pelvis_tilt, rad (positive = leaning backward)."""
+S_DQ_UB = 2 * N_LEG_SENSORS + 1
+"""Global index: upper-body angular velocity, rad/s."""
+N_SENSORS = 2 * N_LEG_SENSORS + 2
+"""Length of the sensor vector ``s``."""
+
+_LEG_SENSOR_NAMES = (
+    "l_TA",
+    "l_HAM",
+    "l_ILI",
+    "F_SOL",
+    "F_GAS",
+    "F_FEM",
+    "F_GLU",
+    "q_knee",
+    "dq_knee",
+)
+SENSOR_NAMES: tuple[str, ...] = (
+    tuple(f"r.{n}" for n in _LEG_SENSOR_NAMES)
+    + tuple(f"l.{n}" for n in _LEG_SENSOR_NAMES)
+    + ("q_UB", "dq_UB")
+)
+"""Readable name of each entry of the sensor vector (``r.`` right leg, ``l.`` left leg)."""
+
+# Delay groups (indices into ``delay_steps``).
+DELAY_ANKLE = 0
+DELAY_KNEE = 1
+DELAY_HIP = 2
+N_DELAY_GROUPS = 3
+DEFAULT_DELAYS_S: tuple[float, float, float] = (0.020, 0.010, 0.005)
+"""Geyer-Herr neural delays, s: ankle, knee, hip/trunk loops (NOTES 18)."""
+
+
+def leg_sensor(side: int, offset: int) -> int:
+    """Index in the sensor vector of a per-leg sensor.
+
+    Parameters
+    ----------
+    side : int
+        0 = right, 1 = left.
+    offset : int
+        One of the ``S_*`` per-leg offsets (``S_L_TA`` .. ``S_DQ_KNEE``).
+
+    Returns
+    -------
+    int
+        ``side * N_LEG_SENSORS + offset``.
+    """
+    if side not in (0, 1) or not 0 <= offset < N_LEG_SENSORS:
+        raise ValueError(f"bad leg sensor (side={side}, offset={offset})")
+    return side * N_LEG_SENSORS + offset
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters <-> array
+# --------------------------------------------------------------------------------------------
+def params_to_array(d: Mapping[str, float]) -> np.ndarray:
+    """Convert a parameter mapping to the ``w`` vector in :data:`PARAM_NAMES` order.
+
+    Parameters
+    ----------
+    d : Mapping[str, float]
+        Exactly the 29 names of :data:`PARAM_NAMES`, each with a finite number.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 array of shape (29,).
+
+    Raises
+    ------
+    ExogaitError
+        On an unknown or missing name, or a non-numeric or non-finite value.
+    """
+    unknown = sorted(set(d) - set(PARAM_NAMES))
+    if unknown:
+        raise ExogaitError(f"reflex parameters: unknown name(s): {', '.join(unknown)}")
+    missing = [n for n in PARAM_NAMES if n not in d]
+    if missing:
+        raise ExogaitError(f"reflex parameters: missing name(s): {', '.join(missing)}")
+    w = np.empty(N_PARAMS, dtype=np.float64)
+    for i, name in enumerate(PARAM_NAMES):
+        value = d[name]
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ExogaitError(f"reflex parameters: {name} = {value!r} is not a number") from None
+        if not math.isfinite(x):
+            raise ExogaitError(f"reflex parameters: {name} = {value!r} is not finite")
+        w[i] = x
+    return w
+
+
+def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
+    """Convert a ``w`` vector (length 29, :data:`PARAM_NAMES` order) to a name -> value dict."""
+    w = np.asarray(w, dtype=np.float64)
+    if w.shape != (N_PARAMS,):
+        raise ValueError(f"expected {N_PARAMS} reflex parameters, got shape {w.shape}")
+    return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}
+
+
+# --------------------------------------------------------------------------------------------
+# Sensor history (ring buffer)
+# --------------------------------------------------------------------------------------------
+def delay_steps_from_seconds(
+    delays_s: Sequence[float] = DEFAULT_DELAYS_S, dt_control: float = 0.005
+) -> np.ndarray:
+    """Convert per-group delays in seconds to whole control steps (rounded to nearest).
+
+    Parameters
+    ----------
+    delays_s : sequence of 3 float
+        Ankle, knee, hip/trunk delays, s (default: :data:`DEFAULT_DELAYS_S`).
+    dt_control : float
+        Control step, s (paper: 5 ms).
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 array of shape (3,).
+    """
+    if len(delays_s) != N_DELAY_GROUPS:
+        raise ValueError(f"expected {N_DELAY_GROUPS} delays, got {len(delays_s)}")
+    if not dt_control > 0.0:
+        raise ValueError(f"dt_control must be positive, got {dt_control}")
+    steps = np.empty(N_DELAY_GROUPS, dtype=np.int64)
+    for i, d in enumerate(delays_s):
+        if not (math.isfinite(d) and d >= 0.0):
+            raise ValueError(f"delay must be finite and >= 0, got {d}")
+        steps[i] = int(round(d / dt_control))
+    return steps
+
+
+def new_history(s0: np.ndarray, delay_steps: Sequence[int] | np.ndarray) -> tuple[np.ndarray, int]:
+    """Allocate a sensor ring buffer long enough for ``delay_steps``, filled with ``s0``.
+
+    Parameters
+    ----------
+    s0 : numpy.ndarray
+        Initial sensor vector, shape (N_SENSORS,); it stands for all the (unknown) past.
+    delay_steps : sequence of 3 int
+        Delays in control steps (see :func:`excitations`).
+
+    Returns
+    -------
+    hist : numpy.ndarray
+        float64 array of shape (max(delay_steps) + 1, N_SENSORS).
+    head : int
+        Index of the newest row (0).
+    """
+    s0 = np.asarray(s0, dtype=np.float64)
+    if s0.shape != (N_SENSORS,):
+        raise ValueError(f"sensor vector must have shape ({N_SENSORS},), got {s0.shape}")
+    n_hist = int(max(int(k) for k in delay_steps)) + 1
+    hist = np.empty((n_hist, N_SENSORS), dtype=np.float64)
+    hist[:] = s0
+    return hist, 0
+
+
+@njit(cache=True)
+def push_sensors(hist: np.ndarray, head: int, s: np.ndarray) -> int:
+    """Record a new sensor vector in the ring buffer; return the new head index.
+
+    Parameters
+    ----------
+    hist : numpy.ndarray
+        float64 array (n_hist, N_SENSORS), modified in place.
+    head : int
+        Index of the current newest row.
+    s : numpy.ndarray
+        New sensor vector, shape (N_SENSORS,).
+
+    Returns
+    -------
+    int
+        ``(head + 1) % n_hist``, the row now holding ``s``.
+    """
+    n = hist.shape[0]
+    new = head + 1
+    if new >= n:
+        new = 0
+    for j in range(hist.shape[1]):
+        hist[new, j] = s[j]
+    return new
+
+
+# --------------------------------------------------------------------------------------------
+# Kernel
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _pos(x: float) -> float:
+    """The paper's ``{x}_+``."""
+    return x if x > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _clip01(x: float) -> float:
+    """Clip to [0, 1] (NaN passes through)."""
+    if x < 0.0:
+        return 0.0
+    if x > 1.0:
+        return 1.0
+    return x
+
+
+@njit(cache=True)
+def excitations(
+    w: np.ndarray,
+    phases: np.ndarray,
+    hist: np.ndarray,
+    head: int,
+    delay_steps: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Muscle excitations of both legs from the reflex laws, eqs. (1)-(8).
+
+    Allocates nothing; meant to be called once per control step.
+
+    Parameters
+    ----------
+    w : numpy.ndarray
+        float64 (29,), the reflex parameters in :data:`PARAM_NAMES` order.
+    phases : numpy.ndarray
+        int64 (2,), gait phase of the right and left leg (0..4, see
+        :mod:`exogait.control.phases`).
+    hist : numpy.ndarray
+        float64 (n_hist, N_SENSORS), ring buffer of sensor vectors, one row per control step.
+    head : int
+        Row of ``hist`` holding the newest sensor vector.
+    delay_steps : numpy.ndarray
+        int64 (3,), delays in control steps of the ankle (TA, SOL, GAS), knee (FEM, incl. the
+        knee angle of ``xi``) and hip/trunk (HAM, GLU, ILI) loops; a loop with delay ``k`` reads
+        row ``head - k`` (mod n_hist). All zeros gives the paper's equations. Each must be in
+        ``[0, n_hist - 1]``.
+    out : numpy.ndarray
+        float64 (14,), written in place: excitations in [0, 1], right TA..ILI then left TA..ILI.
+
+    Raises
+    ------
+    ValueError
+        If a delay is out of range, ``head`` is out of range or a phase is not 0..4.
+    """
+    n_hist = hist.shape[0]
+    if head < 0 or head >= n_hist:
+        raise ValueError("excitations: head out of range")
+    for g in range(3):
+        if delay_steps[g] < 0 or delay_steps[g] >= n_hist:
+            raise ValueError("excitations: delay_steps must be in [0, n_hist - 1]")
+    ra = head - delay_steps[0]
+    if ra < 0:
+        ra += n_hist
+    rk = head - delay_steps[1]
+    if rk < 0:
+        rk += n_hist
+    rh = head - delay_steps[2]
+    if rh < 0:
+        rh += n_hist
+
+    q0 = w[P_Q0_UB]
+    # Trunk sensors (hip/trunk delay group).
+    q_ub = hist[rh, S_Q_UB]
+    dq_ub = hist[rh, S_DQ_UB]
+    dev = q_ub - q0
+
+    for side in range(2):
+        ph = phases[side]
+        if ph < 0 or ph > 4:
+            raise ValueError("excitations: phase must be 0..4")
+        b = side * N_LEG_SENSORS
+        o = side * N_MUSCLES_PER_LEG
+        stance = ph <= 1  # EARLY_STANCE or LATE_STANCE
+
+        # Ankle loops.
+        l_ta = hist[ra, b + S_L_TA]
+        f_sol = hist[ra, b + S_F_SOL]
+        f_gas = hist[ra, b + S_F_GAS]
+        # Knee loop.
+        f_fem = hist[rk, b + S_F_FEM]
+        q_knee = hist[rk, b + S_Q_KNEE]
+        dq_knee = hist[rk, b + S_DQ_KNEE]
+        # Hip loops.
+        f_glu = hist[rh, b + S_F_GLU]
+        l_ili = hist[rh, b + S_L_ILI]
+        l_ham = hist[rh, b + S_L_HAM]
+
+        # (1) TA, every phase.
+        u_ta = _pos(w[P_K_L_TA] * (l_ta - w[P_L0_TA]) - w[P_K_F_TA] * f_sol)
+
+        # (2), (3) SOL, GAS: stance phases incl. liftoff.
+        if ph <= 2:
+            u_sol = _pos(w[P_K_F_SOL] * f_sol)
+            u_gas = _pos(w[P_K_F_GAS] * f_gas)
+        else:
+            u_sol = 0.0
+            u_gas = 0.0
+
+        # (4), (5) FEM.
+        if stance:
+            # xi = 0 iff knee flexion (-q_knee) < threshold and extending (dq_knee > 0).
+            if -q_knee < w[P_Q_KNEE_THRESHOLD] and dq_knee > 0.0:
+                xi = 0.0
+            else:
+                xi = 1.0
+            k_f = w[P_K_F1_FEM] if ph == 0 else w[P_K_F2_FEM]
+            u_fem = _pos(w[P_C1_FEM] + xi * k_f * f_fem)
+        else:
+            u_fem = _pos(w[P_C2_FEM])
+
+        # (6) HAM.
+        if stance:
+            u_ham = _pos(w[P_C_HAM] - w[P_K_Q_HAM] * dev - w[P_K_DQ_HAM] * dq_ub)
+        elif ph == 4:
+            u_ham = _pos(w[P_C_HAM] + w[P_K_F_HAM] * f_glu)
+        else:
+            u_ham = 0.0
+
+        # (7) GLU.
+        if stance:
+            u_glu = _pos(w[P_C_GLU] - w[P_K_Q_GLU] * dev - w[P_K_DQ_GLU] * dq_ub)
+        elif ph == 2:
+            u_glu = 0.0
+        else:
+            u_glu = _pos(w[P_K_F_GLU] * f_glu)
+
+        # (8) ILI (swing reference angle = q0_UB, NOTES 11).
+        if stance:
+            u_ili = _pos(w[P_C1_ILI] + w[P_K_Q1_ILI] * dev + w[P_K_DQ1_ILI] * dq_ub)
+        elif ph == 2:
+            u_ili = w[P_C2_ILI]
+        else:
+            u_ili = _pos(
+                w[P_K_L1_ILI] * (l_ili - w[P_L0_ILI])
+                - w[P_K_Q2_ILI] * dev
+                - w[P_K_DQ2_ILI] * dq_ub
+                - w[P_K_L2_ILI] * (l_ham - w[P_L0_HAM])
+            )
+
+        out[o + TA] = _clip01(u_ta)
+        out[o + SOL] = _clip01(u_sol)
+        out[o + GAS] = _clip01(u_gas)
+        out[o + FEM] = _clip01(u_fem)
+        out[o + HAM] = _clip01(u_ham)
+        out[o + GLU] = _clip01(u_glu)
+        out[o + ILI] = _clip01(u_ili)

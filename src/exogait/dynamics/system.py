@@ -1,0 +1,357 @@
+"""The coupled system's right-hand side and its integrators (compiled kernels).
+
+State vector ``y`` (float64[50]): q[0:11], q'[11:22], fibre lengths l_M[22:36], activations
+a[36:50]; muscles in the order r_TA..r_ILI, l_TA..l_ILI.
+
+:func:`forces` evaluates everything at a state except the interaction torque and the solve:
+kinematics, D(q), h = C q' + G, muscle paths and forces (Q += F_T r), contact, knee limits and the
+cable, leaving ``W.D`` and ``W.rhs = Q - h``. The steppers then:
+
+* ``semi_implicit_step`` (default mode): symplectic Euler with the linear interaction implicit,
+  (D + h (d_int + h k_int) B^T B) v+ = D v + h rhs - h B^T k_int B q,  q+ = q + h v+,
+  l_M+ = l_M + h l_M', a+ = a + h a'; B^T B couples q_h and q_e of each side. One linear solve a
+  step; stable for any k_int, d_int >= 0 (NOTES 9).
+* ``rk4_step`` (paper mode, NOTES 22): classical RK4 on everything but the interaction, which is
+  applied as an implicit-Euler half step before and after (Strang splitting), because an explicit
+  step of the stiff coupling is unstable at 0.5 ms (NOTES 9).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from exogait.dynamics.contact import friction_force, normal_force, sphere_ground
+from exogait.dynamics.interaction import cable_geometry, interaction_torque
+from exogait.dynamics.skeleton import (
+    add_point_force,
+    body_point,
+    body_point_velocity,
+    cholesky_solve,
+    kinematics,
+    mass_matrix_bias,
+)
+from exogait.model.loader import ANKLE, EXO, HIP, KNEE, N_DOF, N_MUS, Model
+from exogait.muscle.activation import activation_rate
+from exogait.muscle.curves import curve_value
+from exogait.muscle.hill import min_fiber_length, muscle_state
+from exogait.muscle.paths import path_lengths
+
+NY = 2 * N_DOF + 2 * N_MUS
+IQ, IV, ILM, IA = 0, N_DOF, 2 * N_DOF, 2 * N_DOF + N_MUS
+N_MUS_OUT = 11
+
+Params = namedtuple("Params", [
+    "parent", "coord", "joint_offset", "com", "mass", "inertia", "gravity",
+    "path_start", "path_seg", "path_xy", "path_z",
+    "f_opt", "l_opt", "l_slack", "alpha_opt", "v_max", "l_min", "beta",
+    "tau_act", "tau_deact", "a_min",
+    "curve_afl", "curve_fv", "curve_pfl", "curve_tfl", "fv_max",
+    "sphere_seg", "sphere_center", "sphere_radius", "contact",
+    "knee_limit", "k_int", "d_int", "cable", "cable_max", "hip",
+    "hip_idx", "knee_idx", "ankle_idx", "exo_idx", "muscle_mass", "slow_twitch",
+])
+
+Work = namedtuple("Work", [
+    "theta", "omega", "origin", "origin_vel", "origin_acc_b", "D", "h", "Q", "rhs", "A", "L",
+    "x", "cols", "lmt", "dlmt", "grad", "pts", "mus", "vguess", "grf", "tau_muscle",
+    "tau_limit", "cable_len", "cable_arm", "tau_cable", "tau_int", "dy",
+])
+
+
+def make_params(model: Model) -> Params:
+    """Pack a :class:`Model` into the tuple of arrays the kernels take."""
+    l_min = np.array([min_fiber_length(lo, ao) for lo, ao in zip(model.l_opt, model.alpha_opt,
+                                                                  strict=True)])
+    fv_max = float(curve_value(model.curve_fv, 50.0))
+    return Params(
+        parent=model.parent, coord=model.coord, joint_offset=model.joint_offset,
+        com=model.com, mass=model.mass, inertia=model.inertia, gravity=model.gravity,
+        path_start=model.path_start, path_seg=model.path_seg, path_xy=model.path_xy,
+        path_z=model.path_z, f_opt=model.f_opt, l_opt=model.l_opt, l_slack=model.l_slack,
+        alpha_opt=model.alpha_opt, v_max=model.v_max, l_min=l_min, beta=model.fiber_damping,
+        tau_act=model.tau_act, tau_deact=model.tau_deact, a_min=model.a_min,
+        curve_afl=model.curve_afl, curve_fv=model.curve_fv, curve_pfl=model.curve_pfl,
+        curve_tfl=model.curve_tfl, fv_max=fv_max,
+        sphere_seg=model.sphere_seg, sphere_center=model.sphere_center,
+        sphere_radius=model.sphere_radius, contact=model.contact,
+        knee_limit=model.knee_limit, k_int=model.k_int, d_int=model.d_int,
+        cable=model.cable, cable_max=model.cable_max_force,
+        hip=np.array(model.joint_offset[1]),
+        hip_idx=np.array(HIP, dtype=np.int64), knee_idx=np.array(KNEE, dtype=np.int64),
+        ankle_idx=np.array(ANKLE, dtype=np.int64), exo_idx=np.array(EXO, dtype=np.int64),
+        muscle_mass=model.muscle_mass, slow_twitch=model.slow_twitch,
+    )
+
+
+def make_work(model: Model) -> Work:
+    """Allocate the kernels' scratch buffers (the mutable 'data' next to the model)."""
+    n_pts = model.path_seg.shape[0]
+    z = np.zeros
+    return Work(
+        theta=z(9), omega=z(9), origin=z((9, 2)), origin_vel=z((9, 2)), origin_acc_b=z((9, 2)),
+        D=z((N_DOF, N_DOF)), h=z(N_DOF), Q=z(N_DOF), rhs=z(N_DOF), A=z((N_DOF, N_DOF)),
+        L=z((N_DOF, N_DOF)), x=z(N_DOF), cols=z((5, 3)), lmt=z(N_MUS), dlmt=z(N_MUS),
+        grad=z((N_MUS, N_DOF)), pts=z((n_pts, 2)), mus=z((N_MUS, N_MUS_OUT)), vguess=z(N_MUS),
+        grf=z((4, 6)), tau_muscle=z(N_DOF), tau_limit=z(2), cable_len=z(2), cable_arm=z(2),
+        tau_cable=z(2), tau_int=z(2), dy=z(NY),
+    )
+
+
+@njit(cache=True)
+def _limit_torque(q, dq, lim):
+    """Passive joint-limit torque (NOTES 8): C1 spring beyond the limits plus damping there.
+
+    lim = [upper, lower, stiffness, damping, transition, enabled]; within ``transition`` of a
+    limit the spring force grows quadratically and the damping linearly from zero.
+    """
+    if lim[5] == 0.0:
+        return 0.0
+    k = lim[2]
+    c = lim[3]
+    tr = lim[4]
+    tau = 0.0
+    e = q - lim[0]
+    if e > 0.0:
+        if e < tr:
+            tau -= k * e * e / (2.0 * tr) + c * dq * (e / tr)
+        else:
+            tau -= k * (e - 0.5 * tr) + c * dq
+    e = lim[1] - q
+    if e > 0.0:
+        if e < tr:
+            tau += k * e * e / (2.0 * tr) - c * dq * (e / tr)
+        else:
+            tau += k * (e - 0.5 * tr) - c * dq
+    return tau
+
+
+@njit(cache=True)
+def forces(P, W, y, cable_force, slope):
+    """Evaluate all forces at state ``y`` except the interaction; fills W (see module doc).
+
+    Also writes W.dy[ILM:IA] = l_M' (m/s). Activation rates need the excitation: see
+    :func:`activation_rates`.
+    """
+    q = y[IQ:IV]
+    v = y[IV:ILM]
+    kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
+               W.origin_vel, W.origin_acc_b)
+    mass_matrix_bias(P.parent, P.coord, P.com, P.mass, P.inertia, P.gravity, W.theta, W.omega,
+                     W.origin, W.origin_acc_b, W.D, W.h, W.cols)
+    path_lengths(P.path_start, P.path_seg, P.path_xy, P.path_z, P.parent, P.coord, W.theta,
+                 W.origin, v, W.lmt, W.dlmt, W.grad, W.pts)
+    Q = W.Q
+    Q[:] = 0.0
+    for m in range(N_MUS):
+        lm = y[ILM + m]
+        muscle_state(y[IA + m], lm, W.lmt[m], P.f_opt[m], P.l_opt[m], P.l_slack[m],
+                     P.alpha_opt[m], P.beta, P.curve_afl, P.curve_fv, P.curve_pfl, P.curve_tfl,
+                     P.fv_max, W.vguess[m], W.mus[m])
+        W.vguess[m] = W.mus[m, 1]
+        ft = W.mus[m, 0]
+        for j in range(N_DOF):
+            Q[j] -= ft * W.grad[m, j]
+        dl = W.mus[m, 1] * P.v_max[m]
+        if lm <= P.l_min[m] and dl < 0.0:
+            dl = 0.0
+        W.dy[ILM + m] = dl
+    for j in range(N_DOF):
+        W.tau_muscle[j] = Q[j]
+    # contact spheres
+    k = P.contact[0]
+    c = P.contact[1]
+    nx = -np.sin(slope)
+    ny = np.cos(slope)
+    for i in range(4):
+        s = P.sphere_seg[i]
+        cx, cy = body_point(s, P.sphere_center[i, 0], P.sphere_center[i, 1], W.theta, W.origin)
+        depth, px, py = sphere_ground(cx, cy, P.sphere_radius[i], slope)
+        fn = 0.0
+        ff = 0.0
+        if depth > 0.0:
+            vx, vy = body_point_velocity(s, px, py, W.omega, W.origin, W.origin_vel)
+            fn = normal_force(k, c, depth, -(nx * vx + ny * vy))
+            ff = friction_force(fn, ny * vx - nx * vy, P.contact[2], P.contact[3],
+                                P.contact[4], P.contact[5])
+            fx = fn * nx + ff * ny
+            fy = fn * ny - ff * nx
+            add_point_force(s, px, py, fx, fy, P.parent, P.coord, W.origin, Q)
+        else:
+            fx = 0.0
+            fy = 0.0
+        W.grf[i, 0] = fn
+        W.grf[i, 1] = ff
+        W.grf[i, 2] = fx
+        W.grf[i, 3] = fy
+        W.grf[i, 4] = px
+        W.grf[i, 5] = depth
+    # knee limits and the exoskeleton cable
+    for side in range(2):
+        jk = P.knee_idx[side]
+        t = _limit_torque(q[jk], v[jk], P.knee_limit)
+        W.tau_limit[side] = t
+        Q[jk] += t
+        je = P.exo_idx[side]
+        length, arm = cable_geometry(P.cable, P.hip[0], P.hip[1], q[je])
+        f = cable_force[side]
+        if f < 0.0:
+            f = 0.0
+        elif f > P.cable_max:
+            f = P.cable_max
+        W.cable_len[side] = length
+        W.cable_arm[side] = arm
+        W.tau_cable[side] = -f * arm
+        Q[je] += -f * arm
+        W.tau_int[side] = interaction_torque(P.k_int, P.d_int, q[P.hip_idx[side]], q[je],
+                                             v[P.hip_idx[side]], v[je])
+    for j in range(N_DOF):
+        W.rhs[j] = Q[j] - W.h[j]
+
+
+@njit(cache=True)
+def activation_rates(P, W, y, exc):
+    """W.dy[IA:] = a' for excitations ``exc`` (eqs. 9-10)."""
+    for m in range(N_MUS):
+        W.dy[IA + m] = activation_rate(exc[m], y[IA + m], P.tau_act, P.tau_deact, P.a_min)
+
+
+@njit(cache=True)
+def _add_interaction_matrix(P, A, coef):
+    """A += coef * B^T B for both sides (B = e_exo - e_hip)."""
+    for side in range(2):
+        i = P.hip_idx[side]
+        e = P.exo_idx[side]
+        A[i, i] += coef
+        A[e, e] += coef
+        A[i, e] -= coef
+        A[e, i] -= coef
+
+
+@njit(cache=True)
+def semi_implicit_step(P, W, y, h):
+    """Advance ``y`` by h in place, using W as left by :func:`forces` + :func:`activation_rates`.
+
+    Returns False if the linear system is not positive definite.
+    """
+    A = W.A
+    for i in range(N_DOF):
+        s = 0.0
+        for j in range(N_DOF):
+            A[i, j] = W.D[i, j]
+            s += W.D[i, j] * y[IV + j]
+        W.Q[i] = s + h * W.rhs[i]  # reuse Q as the right-hand side buffer
+    _add_interaction_matrix(P, A, h * (P.d_int + h * P.k_int))
+    for side in range(2):
+        i = P.hip_idx[side]
+        e = P.exo_idx[side]
+        f = h * P.k_int * (y[IQ + e] - y[IQ + i])
+        W.Q[e] -= f
+        W.Q[i] += f
+    if not cholesky_solve(A, W.Q, W.x, W.L):
+        return False
+    for j in range(N_DOF):
+        y[IV + j] = W.x[j]
+        y[IQ + j] += h * W.x[j]
+    for m in range(N_MUS):
+        lm = y[ILM + m] + h * W.dy[ILM + m]
+        y[ILM + m] = lm if lm > P.l_min[m] else P.l_min[m]
+        a = y[IA + m] + h * W.dy[IA + m]
+        if a < P.a_min:
+            a = P.a_min
+        elif a > 1.0:
+            a = 1.0
+        y[IA + m] = a
+    return True
+
+
+@njit(cache=True)
+def accelerations(P, W, with_interaction, y):
+    """W.dy[IV:ILM] = q'' from D q'' = rhs (+ interaction), W.dy[IQ:IV] = q'."""
+    for j in range(N_DOF):
+        W.Q[j] = W.rhs[j]
+        W.dy[IQ + j] = y[IV + j]
+    if with_interaction:
+        for side in range(2):
+            t = W.tau_int[side]
+            W.Q[P.hip_idx[side]] += t
+            W.Q[P.exo_idx[side]] -= t
+    ok = cholesky_solve(W.D, W.Q, W.x, W.L)
+    for j in range(N_DOF):
+        W.dy[IV + j] = W.x[j]
+    return ok
+
+
+@njit(cache=True)
+def derivative(P, W, y, exc, cable_force, slope, with_interaction, dy):
+    """Full right-hand side dy/dt (for reference integrators and tests)."""
+    forces(P, W, y, cable_force, slope)
+    activation_rates(P, W, y, exc)
+    ok = accelerations(P, W, with_interaction, y)
+    for i in range(NY):
+        dy[i] = W.dy[i]
+    return ok
+
+
+@njit(cache=True)
+def interaction_half_step(P, W, y, tau):
+    """Implicit-Euler step of the interaction sub-flow alone over tau (D frozen at y)."""
+    q = y[IQ:IV]
+    v = y[IV:ILM]
+    kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
+               W.origin_vel, W.origin_acc_b)
+    mass_matrix_bias(P.parent, P.coord, P.com, P.mass, P.inertia, P.gravity, W.theta, W.omega,
+                     W.origin, W.origin_acc_b, W.D, W.h, W.cols)
+    A = W.A
+    for i in range(N_DOF):
+        s = 0.0
+        for j in range(N_DOF):
+            A[i, j] = W.D[i, j]
+            s += W.D[i, j] * v[j]
+        W.Q[i] = s
+    _add_interaction_matrix(P, A, tau * (P.d_int + tau * P.k_int))
+    for side in range(2):
+        i = P.hip_idx[side]
+        e = P.exo_idx[side]
+        f = tau * P.k_int * (q[e] - q[i])
+        W.Q[e] -= f
+        W.Q[i] += f
+    ok = cholesky_solve(A, W.Q, W.x, W.L)
+    for j in range(N_DOF):
+        y[IV + j] = W.x[j]
+        y[IQ + j] += tau * W.x[j]
+    return ok
+
+
+@njit(cache=True)
+def rk4_step(P, W, y, exc, cable_force, slope, h, k1_ready, ytmp, k1, k2, k3, k4):
+    """Paper mode: interaction half step, RK4 on the rest, interaction half step.
+
+    ``k1_ready``: W holds :func:`forces` at y already (from the control step), so k1 reuses it
+    unless the first half step moved the state (it always does when k_int or d_int > 0).
+    """
+    ok = interaction_half_step(P, W, y, 0.5 * h)
+    derivative(P, W, y, exc, cable_force, slope, False, k1)
+    for i in range(NY):
+        ytmp[i] = y[i] + 0.5 * h * k1[i]
+    derivative(P, W, ytmp, exc, cable_force, slope, False, k2)
+    for i in range(NY):
+        ytmp[i] = y[i] + 0.5 * h * k2[i]
+    derivative(P, W, ytmp, exc, cable_force, slope, False, k3)
+    for i in range(NY):
+        ytmp[i] = y[i] + h * k3[i]
+    ok = derivative(P, W, ytmp, exc, cable_force, slope, False, k4) and ok
+    for i in range(NY):
+        y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for m in range(N_MUS):
+        if y[ILM + m] < P.l_min[m]:
+            y[ILM + m] = P.l_min[m]
+        a = y[IA + m]
+        if a < P.a_min:
+            y[IA + m] = P.a_min
+        elif a > 1.0:
+            y[IA + m] = 1.0
+    ok = interaction_half_step(P, W, y, 0.5 * h) and ok
+    return ok

@@ -1,0 +1,739 @@
+"""Millard (2013) muscle characteristic curves as C2-continuous quintic Bezier splines.
+
+The four curves of OpenSim's ``Millard2012EquilibriumMuscle`` (version 4.6) are rebuilt here
+from the same curve parameters, using the same geometric construction, so that values and
+slopes agree with OpenSim's ``ActiveForceLengthCurve``, ``ForceVelocityCurve``,
+``FiberForceLengthCurve`` and ``TendonForceLengthCurve`` to round-off level.
+
+Construction
+------------
+Every curve is a chain of "corner" segments. A corner joins two points ``(x0, y0)`` and
+``(x1, y1)`` with prescribed end slopes ``dydx0`` and ``dydx1``: the two tangent lines meet at
+a point ``C``, and the six control points are ::
+
+    P0 = (x0, y0),  P1 = P2 = P0 + c (C - P0),  P3 = P4 = P5 + c (C - P5),  P5 = (x1, y1)
+
+with ``c = 0.1 + 0.8 * curviness`` (OpenSim's curviness scaling). The doubled interior
+control points make the second derivative vanish at both ends, so consecutive segments that
+share an end point and an end slope join with C2 continuity.
+
+Outside the first/last segment each curve continues as a straight line with the end value
+and end slope, as OpenSim's ``SmoothSegmentedFunction`` does.
+
+Array layout
+------------
+A curve is a float64 array ``ctrl`` of shape ``(n_segments, 2, 6)``: ``ctrl[i, 0, :]`` are
+the six x control points of segment ``i``, ``ctrl[i, 1, :]`` the six y control points.
+Segments are ordered by increasing x and each segment's x(u) is strictly increasing.
+
+Evaluation
+----------
+The numba kernels :func:`curve_value` and :func:`curve_value_slope` find the segment holding
+``x``, solve ``x(u) = x`` for the Bezier parameter ``u`` by Halley iteration (Newton's
+method with a second-order correction; cubic convergence) safeguarded by a shrinking
+bracket with bisection fallback, converged to about 1e-13 in ``u``, and evaluate ``y(u)``
+and ``dy/dx = y'(u) / x'(u)``.
+
+Notes
+-----
+Force-velocity: with nonzero fiber damping (the OpenSim default, 0.1, which the reference
+model H0914M uses) ``Millard2012EquilibriumMuscle`` evaluates ``ForceVelocityCurve`` itself;
+the inverse curve (``ForceVelocityInverseCurve``) is only used by the undamped elastic-tendon
+formulation and is not provided here.
+
+References
+----------
+Millard M, Uchida T, Seth A, Delp SL (2013). Flexing computational muscle: modeling and
+simulation of musculotendon dynamics. J Biomech Eng 135(2):021005.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "CurveSet",
+    "active_force_length",
+    "build_curves",
+    "curve_value",
+    "curve_value_slope",
+    "default_curves",
+    "fiber_force_length",
+    "force_velocity",
+    "tendon_force_length",
+]
+
+_ROOT_EPS = math.sqrt(np.finfo(np.float64).eps)
+
+# Tolerance on the Bezier parameter u and the iteration cap (bisection halves the bracket on
+# every rejected step, so 60 iterations always suffice for 1e-13). See _solve_u.
+_U_TOL = 1e-13
+_U_TOL_PREDICTED = 1e-14
+_U_STEP_SMALL = 1e-4
+_MAX_ITER = 60
+
+
+# --------------------------------------------------------------------------------------------
+# Construction helpers (plain Python)
+# --------------------------------------------------------------------------------------------
+
+
+def _scale_curviness(curviness: float) -> float:
+    """Map a user curviness in [0, 1] to the control-point fraction in [0.1, 0.9]."""
+    return 0.1 + 0.8 * curviness
+
+
+def _corner(
+    x0: float, y0: float, dydx0: float, x1: float, y1: float, dydx1: float, c: float
+) -> tuple[list[float], list[float]]:
+    """Control points of one C-shaped quintic Bezier corner segment.
+
+    Parameters
+    ----------
+    x0, y0, dydx0 : float
+        Start point and slope there.
+    x1, y1, dydx1 : float
+        End point and slope there.
+    c : float
+        Scaled curviness in [0, 1]: how far the interior control points move from the end
+        points toward the intersection of the two tangent lines.
+
+    Returns
+    -------
+    xs, ys : list of float
+        The six x and the six y control points.
+
+    Raises
+    ------
+    ValueError
+        If the two tangent lines do not form a C-shaped corner (the curve would be S-shaped).
+    """
+    if not 0.0 <= c <= 1.0:
+        raise ValueError(f"scaled curviness must be in [0, 1], got {c!r}")
+    if abs(dydx0 - dydx1) > _ROOT_EPS:
+        xc = (y1 - y0 - x1 * dydx1 + x0 * dydx0) / (dydx0 - dydx1)
+    else:
+        xc = 0.5 * (x0 + x1)
+    yc = (xc - x1) * dydx1 + y1
+
+    # The tangent intersection must lie closer to each end point than the end points are to
+    # each other, otherwise the corner is not C-shaped.
+    d0 = (xc - x0) ** 2 + (yc - y0) ** 2
+    d1 = (xc - x1) ** 2 + (yc - y1) ** 2
+    d01 = (x1 - x0) ** 2 + (y1 - y0) ** 2
+    if not (d01 > d0 and d01 > d1):
+        raise ValueError(
+            "corner end points and slopes do not form a C-shaped corner: "
+            f"({x0!r}, {y0!r}, {dydx0!r}) -> ({x1!r}, {y1!r}, {dydx1!r})"
+        )
+
+    xm0 = x0 + c * (xc - x0)
+    ym0 = y0 + c * (yc - y0)
+    xm1 = x1 + c * (xc - x1)
+    ym1 = y1 + c * (yc - y1)
+    return [x0, xm0, xm0, xm1, xm1, x1], [y0, ym0, ym0, ym1, ym1, y1]
+
+
+def _pack(segments: list[tuple[list[float], list[float]]]) -> np.ndarray:
+    """Stack corner segments into a C-contiguous ``(n_segments, 2, 6)`` float64 array."""
+    ctrl = np.empty((len(segments), 2, 6), dtype=np.float64)
+    for i, (xs, ys) in enumerate(segments):
+        ctrl[i, 0, :] = xs
+        ctrl[i, 1, :] = ys
+    return ctrl
+
+
+def _require(condition: bool, message: str) -> None:
+    if not condition:
+        raise ValueError(message)
+
+
+def _check_curviness(name: str, value: float) -> None:
+    _require(0.0 <= value <= 1.0, f"{name} must be in [0, 1], got {value!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# Curve builders
+# --------------------------------------------------------------------------------------------
+
+
+def active_force_length(
+    min_norm_active_fiber_length: float = 0.4441,
+    transition_norm_fiber_length: float = 0.73,
+    max_norm_active_fiber_length: float = 1.8123,
+    shallow_ascending_slope: float = 0.8616,
+    minimum_value: float = 0.1,
+) -> np.ndarray:
+    """Active-force-length curve, f_L(normalized fiber length).
+
+    Five corner segments: steep ascending limb, shallow ascending limb, plateau (peak 1 at
+    normalized length 1, slope 0), descending limb. The curve equals ``minimum_value`` with
+    zero slope at and beyond both ends. OpenSim fixes the curviness of this curve at 1.
+
+    Parameters
+    ----------
+    min_norm_active_fiber_length : float
+        Normalized fiber length where the steep ascending limb starts.
+    transition_norm_fiber_length : float
+        Normalized fiber length where the steep ascending limb turns into the shallow one.
+    max_norm_active_fiber_length : float
+        Normalized fiber length where the descending limb ends.
+    shallow_ascending_slope : float
+        Slope of the shallow ascending limb.
+    minimum_value : float
+        Curve value at (and beyond) both ends. OpenSim's default is 0.1; the H0914M reference
+        model uses 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Control points, shape ``(5, 2, 6)``.
+
+    Raises
+    ------
+    ValueError
+        If the parameters violate OpenSim's constraints.
+    """
+    x0 = float(min_norm_active_fiber_length)
+    x1 = float(transition_norm_fiber_length)
+    x2 = 1.0
+    x3 = float(max_norm_active_fiber_length)
+    ylow = float(minimum_value)
+    dydx = float(shallow_ascending_slope)
+    _require(
+        x0 >= 0 and x1 > x0 + _ROOT_EPS and x2 > x1 + _ROOT_EPS and x3 > x2 + _ROOT_EPS,
+        "active force-length lengths must satisfy 0 <= min_norm_active_fiber_length < "
+        "transition_norm_fiber_length < 1 < max_norm_active_fiber_length, got "
+        f"{x0!r}, {x1!r}, {x3!r}",
+    )
+    _require(ylow >= 0, f"minimum_value must be >= 0, got {ylow!r}")
+    slope_max = (1.0 - ylow) / (x2 - x1)
+    _require(
+        0 <= dydx < slope_max,
+        f"shallow_ascending_slope must be in [0, {slope_max!r}), got {dydx!r}",
+    )
+
+    c = _scale_curviness(1.0)
+    # Half-width of the plateau around the optimal length.
+    x_delta = 0.05 * x2
+    x_shoulder = x2 - x_delta
+
+    y0 = 0.0
+    y1 = 1.0 - dydx * (x_shoulder - x1)
+    dydx01 = 1.25 * (y1 - y0) / (x1 - x0)
+    x01 = x0 + 0.5 * (x1 - x0)
+    y01 = y0 + 0.5 * (y1 - y0)
+
+    x1s = x1 + 0.5 * (x_shoulder - x1)
+    y1s = y1 + 0.5 * (1.0 - y1)
+
+    y2 = 1.0
+    y3 = 0.0
+    x23 = (x2 + x_delta) + 0.5 * (x3 - (x2 + x_delta))
+    y23 = y2 + 0.5 * (y3 - y2)
+    dydx23 = (y3 - y2) / ((x3 - x_delta) - (x2 + x_delta))
+
+    return _pack(
+        [
+            _corner(x0, ylow, 0.0, x01, y01, dydx01, c),
+            _corner(x01, y01, dydx01, x1s, y1s, dydx, c),
+            _corner(x1s, y1s, dydx, x2, y2, 0.0, c),
+            _corner(x2, y2, 0.0, x23, y23, dydx23, c),
+            _corner(x23, y23, dydx23, x3, ylow, 0.0, c),
+        ]
+    )
+
+
+def force_velocity(
+    concentric_slope_at_vmax: float = 0.0,
+    concentric_slope_near_vmax: float = 0.25,
+    isometric_slope: float = 5.0,
+    eccentric_slope_at_vmax: float = 0.0,
+    eccentric_slope_near_vmax: float = 0.15,
+    max_eccentric_velocity_force_multiplier: float = 1.4,
+    concentric_curviness: float = 0.6,
+    eccentric_curviness: float = 0.9,
+) -> np.ndarray:
+    """Force-velocity curve, f_V(normalized fiber velocity).
+
+    The argument is the fiber velocity normalized by the maximum contraction velocity
+    (negative when shortening). Four corner segments through ``(-1, 0)``, ``(-0.9, .)``,
+    ``(0, 1)``, ``(0.9, .)`` and ``(1, max_eccentric_velocity_force_multiplier)``.
+
+    Parameters
+    ----------
+    concentric_slope_at_vmax : float
+        Slope at normalized velocity -1 (and of the linear extension below it).
+    concentric_slope_near_vmax : float
+        Slope at normalized velocity -0.9.
+    isometric_slope : float
+        Slope at normalized velocity 0.
+    eccentric_slope_at_vmax : float
+        Slope at normalized velocity 1 (and of the linear extension above it).
+    eccentric_slope_near_vmax : float
+        Slope at normalized velocity 0.9.
+    max_eccentric_velocity_force_multiplier : float
+        Curve value at normalized velocity 1.
+    concentric_curviness, eccentric_curviness : float
+        Curviness in [0, 1] of the concentric and eccentric halves.
+
+    Returns
+    -------
+    numpy.ndarray
+        Control points, shape ``(4, 2, 6)``.
+
+    Raises
+    ------
+    ValueError
+        If the parameters violate OpenSim's constraints.
+    """
+    fmax_e = float(max_eccentric_velocity_force_multiplier)
+    dydx_c = float(concentric_slope_at_vmax)
+    dydx_near_c = float(concentric_slope_near_vmax)
+    dydx_iso = float(isometric_slope)
+    dydx_e = float(eccentric_slope_at_vmax)
+    dydx_near_e = float(eccentric_slope_near_vmax)
+    _require(fmax_e > 1.0, f"max_eccentric_velocity_force_multiplier must be > 1, got {fmax_e!r}")
+    _require(0.0 <= dydx_c < 1.0, f"concentric_slope_at_vmax must be in [0, 1), got {dydx_c!r}")
+    _require(
+        dydx_c < dydx_near_c <= 1.0,
+        f"concentric_slope_near_vmax must be in (concentric_slope_at_vmax, 1], got {dydx_near_c!r}",
+    )
+    _require(dydx_iso > 1.0, f"isometric_slope must be > 1, got {dydx_iso!r}")
+    _require(
+        0.0 <= dydx_e < fmax_e - 1.0,
+        f"eccentric_slope_at_vmax must be in [0, {fmax_e - 1.0!r}), got {dydx_e!r}",
+    )
+    _require(
+        dydx_e <= dydx_near_e < fmax_e - 1.0,
+        "eccentric_slope_near_vmax must be in [eccentric_slope_at_vmax, "
+        f"{fmax_e - 1.0!r}), got {dydx_near_e!r}",
+    )
+    _check_curviness("concentric_curviness", concentric_curviness)
+    _check_curviness("eccentric_curviness", eccentric_curviness)
+
+    c_c = _scale_curviness(float(concentric_curviness))
+    c_e = _scale_curviness(float(eccentric_curviness))
+
+    x_c, y_c = -1.0, 0.0
+    x_near_c = -0.9
+    y_near_c = y_c + 0.5 * dydx_near_c * (x_near_c - x_c) + 0.5 * dydx_c * (x_near_c - x_c)
+    x_iso, y_iso = 0.0, 1.0
+    x_e, y_e = 1.0, fmax_e
+    x_near_e = 0.9
+    y_near_e = y_e + 0.5 * dydx_near_e * (x_near_e - x_e) + 0.5 * dydx_e * (x_near_e - x_e)
+
+    return _pack(
+        [
+            _corner(x_c, y_c, dydx_c, x_near_c, y_near_c, dydx_near_c, c_c),
+            _corner(x_near_c, y_near_c, dydx_near_c, x_iso, y_iso, dydx_iso, c_c),
+            _corner(x_iso, y_iso, dydx_iso, x_near_e, y_near_e, dydx_near_e, c_e),
+            _corner(x_near_e, y_near_e, dydx_near_e, x_e, y_e, dydx_e, c_e),
+        ]
+    )
+
+
+def fiber_force_length(
+    strain_at_zero_force: float = 0.0,
+    strain_at_one_norm_force: float = 0.7,
+    stiffness_at_low_force: float | None = None,
+    stiffness_at_one_norm_force: float | None = None,
+    curviness: float | None = None,
+) -> np.ndarray:
+    """Passive fiber-force-length curve, f_PE(normalized fiber length).
+
+    Zero (with zero slope) up to ``1 + strain_at_zero_force``; reaches 1 at
+    ``1 + strain_at_one_norm_force`` and continues linearly with
+    ``stiffness_at_one_norm_force`` beyond it. Two corner segments.
+
+    Parameters
+    ----------
+    strain_at_zero_force : float
+        Fiber strain where the passive force starts.
+    strain_at_one_norm_force : float
+        Fiber strain where the passive force equals the maximum isometric force.
+    stiffness_at_low_force : float, optional
+        Slope of the low-force region. ``None`` uses OpenSim's default, 0.2.
+    stiffness_at_one_norm_force : float, optional
+        Slope at one normalized force. ``None`` uses OpenSim's rule
+        ``2 / (strain_at_one_norm_force - strain_at_zero_force)`` (2/0.7 by default).
+    curviness : float, optional
+        Curviness in [0, 1]. ``None`` uses OpenSim's default, 0.75.
+
+    Returns
+    -------
+    numpy.ndarray
+        Control points, shape ``(2, 2, 6)``.
+
+    Raises
+    ------
+    ValueError
+        If the parameters violate OpenSim's constraints.
+    """
+    e_zero = float(strain_at_zero_force)
+    e_iso = float(strain_at_one_norm_force)
+    _require(
+        e_iso > e_zero,
+        f"strain_at_one_norm_force must be > strain_at_zero_force, got {e_iso!r} <= {e_zero!r}",
+    )
+    k_low = 0.2 if stiffness_at_low_force is None else float(stiffness_at_low_force)
+    k_iso = (
+        2.0 / (e_iso - e_zero)
+        if stiffness_at_one_norm_force is None
+        else float(stiffness_at_one_norm_force)
+    )
+    curv = 0.75 if curviness is None else float(curviness)
+    k_min = 1.0 / (e_iso - e_zero)
+    _require(k_iso > k_min, f"stiffness_at_one_norm_force must be > {k_min!r}, got {k_iso!r}")
+    _require(
+        0.0 < k_low < k_min, f"stiffness_at_low_force must be in (0, {k_min!r}), got {k_low!r}"
+    )
+    _check_curviness("curviness", curv)
+
+    c = _scale_curviness(curv)
+    x_zero, y_zero = 1.0 + e_zero, 0.0
+    x_iso, y_iso = 1.0 + e_iso, 1.0
+    delta_x = min(0.1 * (1.0 / k_iso), 0.1 * (x_iso - x_zero))
+    x_low = x_zero + delta_x
+    x_foot = x_zero + 0.5 * (x_low - x_zero)
+    y_low = k_low * (x_low - x_foot)
+
+    return _pack(
+        [
+            _corner(x_zero, y_zero, 0.0, x_low, y_low, k_low, c),
+            _corner(x_low, y_low, k_low, x_iso, y_iso, k_iso, c),
+        ]
+    )
+
+
+def tendon_force_length(
+    strain_at_one_norm_force: float = 0.049,
+    stiffness_at_one_norm_force: float | None = None,
+    norm_force_at_toe_end: float | None = None,
+    curviness: float | None = None,
+) -> np.ndarray:
+    """Tendon-force-length curve, f_T(normalized tendon length).
+
+    Zero (with zero slope) up to normalized length 1, a curved toe region up to the force
+    ``norm_force_at_toe_end``, then linear with ``stiffness_at_one_norm_force``, passing
+    through force 1 at ``1 + strain_at_one_norm_force``. Two corner segments; the linear
+    region is the curve's right-hand extrapolation.
+
+    Parameters
+    ----------
+    strain_at_one_norm_force : float
+        Tendon strain at one normalized force.
+    stiffness_at_one_norm_force : float, optional
+        Slope of the linear region. ``None`` uses OpenSim's rule
+        ``1.375 / strain_at_one_norm_force`` (1.375/0.049 by default).
+    norm_force_at_toe_end : float, optional
+        Normalized force where the toe region ends. ``None`` uses OpenSim's default, 2/3.
+    curviness : float, optional
+        Curviness in [0, 1]. ``None`` uses OpenSim's default, 0.5.
+
+    Returns
+    -------
+    numpy.ndarray
+        Control points, shape ``(2, 2, 6)``.
+
+    Raises
+    ------
+    ValueError
+        If the parameters violate OpenSim's constraints.
+    """
+    e_iso = float(strain_at_one_norm_force)
+    _require(e_iso > 0.0, f"strain_at_one_norm_force must be > 0, got {e_iso!r}")
+    k_iso = (
+        1.375 / e_iso if stiffness_at_one_norm_force is None else float(stiffness_at_one_norm_force)
+    )
+    f_toe = 2.0 / 3.0 if norm_force_at_toe_end is None else float(norm_force_at_toe_end)
+    curv = 0.5 if curviness is None else float(curviness)
+    _require(0.0 < f_toe < 1.0, f"norm_force_at_toe_end must be in (0, 1), got {f_toe!r}")
+    _require(
+        k_iso > 1.0 / e_iso,
+        f"stiffness_at_one_norm_force must be > {1.0 / e_iso!r}, got {k_iso!r}",
+    )
+    _check_curviness("curviness", curv)
+
+    c = _scale_curviness(curv)
+    x0, y0 = 1.0, 0.0
+    x_iso, y_iso = 1.0 + e_iso, 1.0
+    y_toe = f_toe
+    x_toe = (y_toe - 1.0) / k_iso + x_iso
+    # The toe's asymptote meets the x axis right of x0, limiting the toe's curvature.
+    x_foot = 1.0 + (x_toe - 1.0) / 10.0
+    y_foot = 0.0
+    y_toe_mid = 0.5 * y_toe
+    x_toe_mid = (y_toe_mid - y_iso) / k_iso + x_iso
+    dydx_toe_mid = (y_toe_mid - y_foot) / (x_toe_mid - x_foot)
+    x_toe_ctrl = x_foot + 0.5 * (x_toe_mid - x_foot)
+    y_toe_ctrl = y_foot + dydx_toe_mid * (x_toe_ctrl - x_foot)
+
+    return _pack(
+        [
+            _corner(x0, y0, 0.0, x_toe_ctrl, y_toe_ctrl, dydx_toe_mid, c),
+            _corner(x_toe_ctrl, y_toe_ctrl, dydx_toe_mid, x_toe, y_toe, k_iso, c),
+        ]
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Curve sets
+# --------------------------------------------------------------------------------------------
+
+
+class CurveSet(NamedTuple):
+    """The four Millard curves of one muscle model (immutable; usable inside numba code).
+
+    Each field is a control-point array of shape ``(n_segments, 2, 6)``.
+    """
+
+    active_force_length: np.ndarray
+    force_velocity: np.ndarray
+    fiber_force_length: np.ndarray
+    tendon_force_length: np.ndarray
+
+
+_BUILDERS = {
+    "active_force_length": active_force_length,
+    "force_velocity": force_velocity,
+    "fiber_force_length": fiber_force_length,
+    "tendon_force_length": tendon_force_length,
+}
+
+# Curve parameters of the reference model H0914M (H0914M_osim4.osim): every muscle uses the
+# OpenSim defaults except ActiveForceLengthCurve.minimum_value = 0.
+H0914M_CURVE_PARAMS: dict[str, dict[str, float]] = {
+    "active_force_length": {"minimum_value": 0.0},
+    "force_velocity": {},
+    "fiber_force_length": {},
+    "tendon_force_length": {},
+}
+
+
+def build_curves(params: Mapping[str, Mapping[str, Any]] | None = None) -> CurveSet:
+    """Build a :class:`CurveSet` from per-curve keyword arguments.
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Keys among ``"active_force_length"``, ``"force_velocity"``, ``"fiber_force_length"``
+        and ``"tendon_force_length"``; each value is a mapping of keyword arguments for the
+        builder of the same name. Missing curves or keywords take OpenSim's defaults.
+
+    Returns
+    -------
+    CurveSet
+
+    Raises
+    ------
+    ValueError
+        On an unknown curve name, an unknown parameter name, or an invalid value.
+    """
+    params = {} if params is None else params
+    unknown = sorted(set(params) - set(_BUILDERS))
+    if unknown:
+        raise ValueError(
+            f"unknown muscle curve {unknown[0]!r}; expected one of {sorted(_BUILDERS)}"
+        )
+    built = {}
+    for name, builder in _BUILDERS.items():
+        kwargs = dict(params.get(name, {}))
+        allowed = builder.__code__.co_varnames[: builder.__code__.co_argcount]
+        bad = sorted(set(kwargs) - set(allowed))
+        if bad:
+            raise ValueError(
+                f"unknown parameter {bad[0]!r} for muscle curve {name!r}; "
+                f"expected one of {list(allowed)}"
+            )
+        built[name] = builder(**kwargs)
+    return CurveSet(**built)
+
+
+def default_curves() -> CurveSet:
+    """Curves of the reference model H0914M (OpenSim defaults, active-FL minimum value 0).
+
+    Returns
+    -------
+    CurveSet
+        Freshly built arrays (callers may keep or modify them).
+    """
+    return build_curves(H0914M_CURVE_PARAMS)
+
+
+# --------------------------------------------------------------------------------------------
+# numba kernels
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _power_coeffs(p0, p1, p2, p3, p4, p5):
+    """Power-basis coefficients a0..a5 of a quintic Bezier with control points p0..p5."""
+    a1 = 5.0 * (p1 - p0)
+    a2 = 10.0 * (p2 - 2.0 * p1 + p0)
+    a3 = 10.0 * (p3 - 3.0 * p2 + 3.0 * p1 - p0)
+    a4 = 5.0 * (p4 - 4.0 * p3 + 6.0 * p2 - 4.0 * p1 + p0)
+    a5 = p5 - 5.0 * p4 + 10.0 * p3 - 10.0 * p2 + 5.0 * p1 - p0
+    return p0, a1, a2, a3, a4, a5
+
+
+@njit(cache=True, inline="always")
+def _solve_u(ctrl, seg, x):
+    """Bezier parameter u in [0, 1] with x(u) = x on segment ``seg``; also returns dx/du there.
+
+    Halley iteration (cubic convergence) from the linear guess, safeguarded by a bracket
+    [lo, hi] that shrinks with every iterate; a step that leaves the bracket is replaced by
+    bisection. x(u) is strictly increasing on a corner segment, so the root is unique.
+
+    A step ``du`` is accepted as the last one once ``|du| <= _U_TOL``, or once it is small
+    (``<= _U_STEP_SMALL``) and the predicted error of ``u + du``, about ``C |du|^3`` with
+    ``C`` estimated from the local derivatives, is below ``_U_TOL_PREDICTED``.
+    """
+    x0 = ctrl[seg, 0, 0]
+    x5 = ctrl[seg, 0, 5]
+    a0, a1, a2, a3, a4, a5 = _power_coeffs(
+        x0, ctrl[seg, 0, 1], ctrl[seg, 0, 2], ctrl[seg, 0, 3], ctrl[seg, 0, 4], x5
+    )
+    # Power-basis coefficients of the first, second and third derivatives of x(u).
+    b1 = 2.0 * a2
+    b2 = 3.0 * a3
+    b3 = 4.0 * a4
+    b4 = 5.0 * a5
+    c1 = 2.0 * b2
+    c2 = 3.0 * b3
+    c3 = 4.0 * b4
+    d2 = 2.0 * c2
+    d3 = 3.0 * c3
+
+    u = (x - x0) / (x5 - x0)
+    if u <= 0.0:
+        return 0.0, a1
+    if u >= 1.0:
+        return 1.0, a1 + b1 + b2 + b3 + b4
+
+    lo = 0.0
+    hi = 1.0
+    for _ in range(_MAX_ITER):
+        f = ((((a5 * u + a4) * u + a3) * u + a2) * u + a1) * u + a0 - x
+        dx = (((b4 * u + b3) * u + b2) * u + b1) * u + a1
+        ddx = ((c3 * u + c2) * u + c1) * u + b1
+        den = dx * dx - 0.5 * f * ddx
+        du = -f * dx / den
+        adu = abs(du)
+        if adu <= _U_STEP_SMALL and den > 0.0:
+            # Predicted error C |du|^3, C = |x3 / (6 x1) - (x2 / (2 x1))^2| (xk: k-th
+            # derivative of x(u)); compared after multiplying through by x1^2.
+            dddx = (d3 * u + d2) * u + c1
+            err = abs(dddx * dx * (1.0 / 6.0) - 0.25 * ddx * ddx) * (adu * adu * adu)
+            if adu <= _U_TOL or err <= _U_TOL_PREDICTED * (dx * dx):
+                u = u + du
+                if u < 0.0:
+                    u = 0.0
+                elif u > 1.0:
+                    u = 1.0
+                return u, (((b4 * u + b3) * u + b2) * u + b1) * u + a1
+        if f > 0.0:
+            hi = u
+        else:
+            lo = u
+        u_new = u + du
+        if not (den > 0.0 and lo < u_new < hi):
+            u_new = 0.5 * (lo + hi)
+        u = u_new
+    return u, (((b4 * u + b3) * u + b2) * u + b1) * u + a1
+
+
+@njit(cache=True, inline="always")
+def _find_segment(ctrl, x):
+    n = ctrl.shape[0]
+    seg = 0
+    while seg < n - 1 and x > ctrl[seg, 0, 5]:
+        seg += 1
+    return seg
+
+
+@njit(cache=True)
+def curve_value_slope(ctrl: np.ndarray, x: float) -> tuple[float, float]:
+    """Value and slope dy/dx of a Bezier-spline curve at ``x``.
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        Control points, shape ``(n_segments, 2, 6)``, float64.
+    x : float
+        Curve argument.
+
+    Returns
+    -------
+    value : float
+    slope : float
+        First derivative dy/dx. Outside the spline's x-range the curve is the straight line
+        through the end point with the end slope.
+    """
+    n = ctrl.shape[0]
+    xa = ctrl[0, 0, 0]
+    if x < xa:
+        slope = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
+        return ctrl[0, 1, 0] + slope * (x - xa), slope
+    xb = ctrl[n - 1, 0, 5]
+    if x > xb:
+        slope = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
+        return ctrl[n - 1, 1, 5] + slope * (x - xb), slope
+
+    seg = _find_segment(ctrl, x)
+    u, dxdu = _solve_u(ctrl, seg, x)
+    c0, c1, c2, c3, c4, c5 = _power_coeffs(
+        ctrl[seg, 1, 0],
+        ctrl[seg, 1, 1],
+        ctrl[seg, 1, 2],
+        ctrl[seg, 1, 3],
+        ctrl[seg, 1, 4],
+        ctrl[seg, 1, 5],
+    )
+    y = ((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u + c0
+    dydu = ((((5.0 * c5 * u + 4.0 * c4) * u + 3.0 * c3) * u + 2.0 * c2) * u) + c1
+    return y, dydu / dxdu
+
+
+@njit(cache=True)
+def curve_value(ctrl: np.ndarray, x: float) -> float:
+    """Value of a Bezier-spline curve at ``x``.
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        Control points, shape ``(n_segments, 2, 6)``, float64.
+    x : float
+        Curve argument.
+
+    Returns
+    -------
+    float
+        Curve value; linear extrapolation with the end slope outside the spline's x-range.
+    """
+    n = ctrl.shape[0]
+    xa = ctrl[0, 0, 0]
+    if x < xa:
+        slope = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
+        return ctrl[0, 1, 0] + slope * (x - xa)
+    xb = ctrl[n - 1, 0, 5]
+    if x > xb:
+        slope = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
+        return ctrl[n - 1, 1, 5] + slope * (x - xb)
+
+    seg = _find_segment(ctrl, x)
+    u, _ = _solve_u(ctrl, seg, x)
+    c0, c1, c2, c3, c4, c5 = _power_coeffs(
+        ctrl[seg, 1, 0],
+        ctrl[seg, 1, 1],
+        ctrl[seg, 1, 2],
+        ctrl[seg, 1, 3],
+        ctrl[seg, 1, 4],
+        ctrl[seg, 1, 5],
+    )
+    return ((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u + c0

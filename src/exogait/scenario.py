@@ -1,0 +1,186 @@
+"""Scenarios as data: target speed, slope, duration, initial state, parameters, exoskeleton.
+
+A scenario is a small TOML file (see ``exogait/scenarios/*.toml``)::
+
+    name = "flat-1.0"
+    target_speed = 1.0        # m/s
+    slope_percent = 0.0       # %, uphill positive
+    duration = 10.0           # s
+    initial_state = "gait10"  # shipped state name, or a path
+    params = "initial"        # shipped parameter set name, or a path
+    [exoskeleton]
+    controller = "transparent"
+    [controller]              # optional
+    delays = false            # true: Geyer-Herr delays (20/10/5 ms); or [ankle, knee, hip] in s
+    load_threshold = 0.1      # leg loaded above this fraction of body weight (NOTES 19)
+    fall_fraction = 0.85      # fall when COM height < this x initial (NOTES 21)
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from exogait.control.exo import ExoSpec, resolve
+from exogait.control.reflex import DEFAULT_DELAYS_S
+from exogait.errors import ExogaitError
+
+REFERENCE_COORDS = ("pelvis_tilt", "pelvis_tx", "pelvis_ty", "hip_flexion_r", "knee_angle_r",
+                    "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l")
+
+
+@dataclass
+class Scenario:
+    """A validated scenario."""
+
+    name: str
+    description: str
+    target_speed: float
+    slope: float  # rad
+    duration: float
+    initial_state: dict[str, dict[str, float]]
+    initial_state_name: str
+    params_source: str
+    exo: ExoSpec
+    delays: tuple[float, float, float]
+    load_threshold: float
+    fall_fraction: float
+    source: str
+    raw: dict[str, Any] = field(repr=False)
+
+
+def _pkg_file(sub: str, name: str) -> Path:
+    return Path(str(resources.files("exogait") / sub / name))
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    d = Path(str(resources.files("exogait") / "scenarios"))
+    return sorted(p.stem for p in d.glob("*.toml"))
+
+
+def _read_toml(path: Path, what: str) -> dict[str, Any]:
+    try:
+        with path.open("rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ExogaitError(f"{path}: {what} file not found") from None
+    except OSError as e:
+        raise ExogaitError(f"{path}: cannot read {what} file ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ExogaitError(f"{path}: not a valid TOML file ({e})") from None
+
+
+def _num(d: dict, key: str, where: str, default: float | None = None, *, positive: bool = False,
+         lo: float | None = None, hi: float | None = None) -> float:
+    if key not in d:
+        if default is None:
+            raise ExogaitError(f"{where}: {key}: missing value")
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ExogaitError(f"{where}: {key}: expected a finite number, got {v!r}")
+    v = float(v)
+    if positive and v <= 0:
+        raise ExogaitError(f"{where}: {key}: must be > 0, got {v!r}")
+    if lo is not None and v < lo:
+        raise ExogaitError(f"{where}: {key}: must be >= {lo}, got {v!r}")
+    if hi is not None and v > hi:
+        raise ExogaitError(f"{where}: {key}: must be <= {hi}, got {v!r}")
+    return v
+
+
+def load_initial_state(name_or_path: str, where: str) -> dict[str, dict[str, float]]:
+    """Read an initial state (reference coordinate names; values and velocities)."""
+    p = Path(name_or_path)
+    if not (p.suffix == ".toml" or p.exists()):
+        p = _pkg_file("model", f"init_{name_or_path}.toml")
+        if not p.exists():
+            raise ExogaitError(f"{where}: initial_state: unknown state {name_or_path!r}")
+    d = _read_toml(p, "initial state")
+    out: dict[str, dict[str, float]] = {}
+    for tab in ("values", "velocities"):
+        t = d.get(tab)
+        if not isinstance(t, dict):
+            raise ExogaitError(f"{p}: {tab}: missing table")
+        extra = sorted(set(t) - set(REFERENCE_COORDS))
+        if extra:
+            raise ExogaitError(f"{p}: {tab}.{extra[0]}: unknown coordinate")
+        out[tab] = {k: _num(t, k, f"{p}: {tab}") for k in REFERENCE_COORDS}
+    return out
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name, or a scenario file by path."""
+    s = str(name_or_path)
+    p = Path(s)
+    if not (p.suffix == ".toml" or p.exists()):
+        p = _pkg_file("scenarios", f"{s}.toml")
+        if not p.exists():
+            raise ExogaitError(f"unknown scenario {s!r} (shipped: {', '.join(list_scenarios())};"
+                               f" or give a path to a .toml file)")
+    d = _read_toml(p, "scenario")
+    where = str(p)
+    known = {"name", "description", "target_speed", "slope_percent", "duration",
+             "initial_state", "params", "exoskeleton", "controller"}
+    for k in d:
+        if k not in known:
+            raise ExogaitError(f"{where}: {k}: unknown key (known: {', '.join(sorted(known))})")
+    name = d.get("name", p.stem)
+    if not isinstance(name, str):
+        raise ExogaitError(f"{where}: name: expected a string, got {name!r}")
+    grade = _num(d, "slope_percent", where, 0.0, lo=-100.0, hi=100.0)
+    init_name = d.get("initial_state", "gait10")
+    if not isinstance(init_name, str):
+        raise ExogaitError(f"{where}: initial_state: expected a name or path, got {init_name!r}")
+    if init_name.endswith(".toml") and not Path(init_name).is_absolute():
+        init_name = str(p.parent / init_name)
+    params = d.get("params", "initial")
+    if not isinstance(params, str):
+        raise ExogaitError(f"{where}: params: expected a name or path, got {params!r}")
+    if params.endswith(".params") and not Path(params).is_absolute():
+        params = str(p.parent / params)
+    exo_t = d.get("exoskeleton", {})
+    if not isinstance(exo_t, dict):
+        raise ExogaitError(f"{where}: exoskeleton: expected a table")
+    ctl = d.get("controller", {})
+    if not isinstance(ctl, dict):
+        raise ExogaitError(f"{where}: controller: expected a table")
+    dl = ctl.get("delays", False)
+    if dl is True:
+        delays = tuple(DEFAULT_DELAYS_S)
+    elif dl is False:
+        delays = (0.0, 0.0, 0.0)
+    elif (isinstance(dl, list) and len(dl) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+            for x in dl)):
+        delays = tuple(float(x) for x in dl)
+    else:
+        raise ExogaitError(f"{where}: controller.delays: expected true, false or [ankle, knee, "
+                           f"hip] in s (>= 0), got {dl!r}")
+    return Scenario(
+        name=name, description=str(d.get("description", "")),
+        target_speed=_num(d, "target_speed", where, positive=True),
+        slope=math.atan(grade / 100.0),
+        duration=_num(d, "duration", where, 10.0, positive=True),
+        initial_state=load_initial_state(init_name, where), initial_state_name=init_name,
+        params_source=params, exo=resolve(exo_t, where), delays=delays,  # type: ignore[arg-type]
+        load_threshold=_num(ctl, "load_threshold", f"{where}: controller", 0.1, lo=0.0),
+        fall_fraction=_num(ctl, "fall_fraction", f"{where}: controller", 0.85, lo=0.0, hi=1.0),
+        source=where, raw=d,
+    )
+
+
+def resolve_params_path(source: str) -> Path:
+    """A shipped parameter set name (``params/<name>.params``) or a path."""
+    p = Path(source)
+    if p.suffix == ".params" or p.exists():
+        return p
+    q = _pkg_file("params", f"{source}.params")
+    if not q.exists():
+        raise ExogaitError(f"unknown parameter set {source!r} (give a path to a .params file)")
+    return q
