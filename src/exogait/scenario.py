@@ -7,6 +7,7 @@ A scenario is a small TOML file (see ``exogait/scenarios/*.toml``)::
     slope_percent = 0.0       # %, uphill positive
     duration = 10.0           # s
     initial_state = "gait10"  # shipped state name, or a path
+    initial_load = 1.0        # height set so the feet carry this x body weight at t = 0
     params = "initial"        # shipped parameter set name, or a path
     [exoskeleton]
     controller = "transparent"
@@ -49,6 +50,7 @@ class Scenario:
     delays: tuple[float, float, float]
     load_threshold: float
     fall_fraction: float
+    initial_load: float
     source: str
     raw: dict[str, Any] = field(repr=False)
 
@@ -125,7 +127,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                                f" or give a path to a .toml file)")
     d = _read_toml(p, "scenario")
     where = str(p)
-    known = {"name", "description", "target_speed", "slope_percent", "duration",
+    known = {"name", "description", "target_speed", "slope_percent", "duration", "initial_load",
              "initial_state", "params", "exoskeleton", "controller"}
     for k in d:
         if k not in known:
@@ -171,6 +173,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         params_source=params, exo=resolve(exo_t, where), delays=delays,  # type: ignore[arg-type]
         load_threshold=_num(ctl, "load_threshold", f"{where}: controller", 0.1, lo=0.0),
         fall_fraction=_num(ctl, "fall_fraction", f"{where}: controller", 0.85, lo=0.0, hi=1.0),
+        initial_load=_num(d, "initial_load", where, 1.0, lo=0.0, hi=3.0),
         source=where, raw=d,
     )
 

@@ -115,8 +115,10 @@ class SimResult:
 def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -> np.ndarray:
     """The 50-entry state at t = 0 (NOTES 16): posture, exo aligned, muscles in equilibrium.
 
-    On a slope the same posture is lowered/raised so the lowest contact sphere keeps its flat-
-    ground clearance from the plane, and the linear velocity is turned along the slope.
+    The height is then set so the contact spheres statically carry ``initial_load`` x body
+    weight (as SCONE's initial_load; 1 by default), on a slope against the sloped plane; with
+    ``initial_load = 0`` the reference height is kept (on a slope, the lowest sphere keeps its
+    flat-ground clearance). On a slope the linear velocity is turned along the slope.
     Activations start at the reflex controller's first excitations (at least a_min), with fibre
     lengths in static equilibrium.
     """
@@ -136,10 +138,14 @@ def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -
     y[ILM:IA] = model.l_opt
     y[IA:] = model.a_min
     zero2 = np.zeros(2)
-    if scenario.slope != 0.0:
+    if scenario.initial_load > 0.0:
+        _set_initial_load(P, W, y, scenario.slope, scenario.initial_load * model.total_mass
+                          * model.gravity, float(model.contact[0]))
+    elif scenario.slope != 0.0:
         clear_flat = _min_clearance(P, W, y, 0.0)
         clear = _min_clearance(P, W, y, scenario.slope)
         y[IQ + 1] += (clear_flat - clear) / math.cos(scenario.slope)
+    if scenario.slope != 0.0:
         vx, vy = y[IV + 0], y[IV + 1]
         c, s = math.cos(scenario.slope), math.sin(scenario.slope)
         y[IV + 0], y[IV + 1] = c * vx - s * vy, s * vx + c * vy
@@ -152,6 +158,29 @@ def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -
         exc = _first_excitations(model, scenario, params, y)
         y[IA:] = np.clip(exc, model.a_min, 1.0)
     return y
+
+
+def _set_initial_load(P, W, y, slope, load, k) -> None:
+    """Shift y_UB so the spheres' static (elastic) normal forces add up to ``load`` N.
+
+    As SCONE's ``initial_load``: the reference state's height is not on the ground exactly.
+    Bisection on the height offset; the elastic force sum is monotone in it.
+    """
+    def elastic(dy: float) -> float:
+        yy = y.copy()
+        yy[IQ + 1] += dy
+        forces(P, W, yy, np.zeros(2), slope)
+        d = np.maximum(W.grf[:, 5], 0.0)
+        return float(np.sum(k * d ** 1.5)) - load
+
+    lo, hi = -0.5, 0.5
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if elastic(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    y[IQ + 1] += 0.5 * (lo + hi)
 
 
 def _min_clearance(P, W, y, slope) -> float:

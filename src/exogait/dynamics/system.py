@@ -297,7 +297,10 @@ def derivative(P, W, y, exc, cable_force, slope, with_interaction, dy):
 
 @njit(cache=True)
 def interaction_half_step(P, W, y, tau):
-    """Implicit-Euler step of the interaction sub-flow alone over tau (D frozen at y)."""
+    """Velocity kick of the interaction over tau: damping implicit, spring at the current q.
+
+    (D + tau d_int B^T B) v+ = D v - tau B^T k_int B q; positions are left to the RK4 drift.
+    """
     q = y[IQ:IV]
     v = y[IV:ILM]
     kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
@@ -311,7 +314,7 @@ def interaction_half_step(P, W, y, tau):
             A[i, j] = W.D[i, j]
             s += W.D[i, j] * v[j]
         W.Q[i] = s
-    _add_interaction_matrix(P, A, tau * (P.d_int + tau * P.k_int))
+    _add_interaction_matrix(P, A, tau * P.d_int)
     for side in range(2):
         i = P.hip_idx[side]
         e = P.exo_idx[side]
@@ -321,7 +324,6 @@ def interaction_half_step(P, W, y, tau):
     ok = cholesky_solve(A, W.Q, W.x, W.L)
     for j in range(N_DOF):
         y[IV + j] = W.x[j]
-        y[IQ + j] += tau * W.x[j]
     return ok
 
 

@@ -115,10 +115,11 @@ def _corner(
     """
     if not 0.0 <= c <= 1.0:
         raise ValueError(f"scaled curviness must be in [0, 1], got {c!r}")
-    if abs(dydx0 - dydx1) > _ROOT_EPS:
-        xc = (y1 - y0 - x1 * dydx1 + x0 * dydx0) / (dydx0 - dydx1)
-    else:
+    parallel = abs(dydx0 - dydx1) <= _ROOT_EPS
+    if parallel:
         xc = 0.5 * (x0 + x1)
+    else:
+        xc = (y1 - y0 - x1 * dydx1 + x0 * dydx0) / (dydx0 - dydx1)
     yc = (xc - x1) * dydx1 + y1
 
     # The tangent intersection must lie closer to each end point than the end points are to
@@ -132,10 +133,19 @@ def _corner(
             f"({x0!r}, {y0!r}, {dydx0!r}) -> ({x1!r}, {y1!r}, {dydx1!r})"
         )
 
+    # Interior control points a fraction c of the way toward the tangent intersection. Their
+    # y coordinates are placed on the tangent lines through the given slopes: OpenSim
+    # interpolates toward the rounded (xc, yc) instead, which agrees to rounding error, but
+    # this way the end slopes (which also drive the linear extrapolation) are the given ones
+    # to 1 ulp, and exactly 0 where the given slope is 0. For (nearly) parallel tangents,
+    # where xc is a midpoint convention rather than an intersection, OpenSim's form is kept.
     xm0 = x0 + c * (xc - x0)
-    ym0 = y0 + c * (yc - y0)
     xm1 = x1 + c * (xc - x1)
-    ym1 = y1 + c * (yc - y1)
+    ym1 = y1 + dydx1 * (xm1 - x1)
+    if parallel:
+        ym0 = y0 + c * (yc - y0)
+    else:
+        ym0 = y0 + dydx0 * (xm0 - x0)
     return [x0, xm0, xm0, xm1, xm1, x1], [y0, ym0, ym0, ym1, ym1, y1]
 
 
@@ -506,15 +516,6 @@ _BUILDERS = {
     "tendon_force_length": tendon_force_length,
 }
 
-# Curve parameters of the reference model H0914M (H0914M_osim4.osim): every muscle uses the
-# OpenSim defaults except ActiveForceLengthCurve.minimum_value = 0.
-H0914M_CURVE_PARAMS: dict[str, dict[str, float]] = {
-    "active_force_length": {"minimum_value": 0.0},
-    "force_velocity": {},
-    "fiber_force_length": {},
-    "tendon_force_length": {},
-}
-
 
 def build_curves(params: Mapping[str, Mapping[str, Any]] | None = None) -> CurveSet:
     """Build a :class:`CurveSet` from per-curve keyword arguments.
@@ -543,7 +544,10 @@ def build_curves(params: Mapping[str, Mapping[str, Any]] | None = None) -> Curve
         )
     built = {}
     for name, builder in _BUILDERS.items():
-        kwargs = dict(params.get(name, {}))
+        given = params.get(name, {})
+        if not isinstance(given, Mapping):
+            raise ValueError(f"muscle curve {name!r}: expected a table of parameters")
+        kwargs = dict(given)
         allowed = builder.__code__.co_varnames[: builder.__code__.co_argcount]
         bad = sorted(set(kwargs) - set(allowed))
         if bad:
@@ -556,14 +560,17 @@ def build_curves(params: Mapping[str, Mapping[str, Any]] | None = None) -> Curve
 
 
 def default_curves() -> CurveSet:
-    """Curves of the reference model H0914M (OpenSim defaults, active-FL minimum value 0).
+    """Curves of the reference model H0914M.
+
+    In ``H0914M_osim4.osim`` all 14 ``Millard2012EquilibriumMuscle`` use OpenSim's default
+    curve parameters, except ``ActiveForceLengthCurve.minimum_value = 0`` (default 0.1).
 
     Returns
     -------
     CurveSet
         Freshly built arrays (callers may keep or modify them).
     """
-    return build_curves(H0914M_CURVE_PARAMS)
+    return build_curves({"active_force_length": {"minimum_value": 0.0}})
 
 
 # --------------------------------------------------------------------------------------------
@@ -572,14 +579,25 @@ def default_curves() -> CurveSet:
 
 
 @njit(cache=True, inline="always")
-def _power_coeffs(p0, p1, p2, p3, p4, p5):
-    """Power-basis coefficients a0..a5 of a quintic Bezier with control points p0..p5."""
-    a1 = 5.0 * (p1 - p0)
-    a2 = 10.0 * (p2 - 2.0 * p1 + p0)
-    a3 = 10.0 * (p3 - 3.0 * p2 + 3.0 * p1 - p0)
-    a4 = 5.0 * (p4 - 4.0 * p3 + 6.0 * p2 - 4.0 * p1 + p0)
-    a5 = p5 - 5.0 * p4 + 10.0 * p3 - 10.0 * p2 + 5.0 * p1 - p0
-    return p0, a1, a2, a3, a4, a5
+def _power_coeffs(ctrl, seg, axis):
+    """Power-basis coefficients a1..a5 of p(u) - p0 for one coordinate of one segment.
+
+    p(u) = p0 + a1 u + ... + a5 u^5. The coefficients are formed from the differences
+    p_k - p0 (exact for nearby control points), and p0 is left out of the polynomial, so that
+    evaluation error scales with the segment's extent rather than with |p0|.
+    """
+    p0 = ctrl[seg, axis, 0]
+    d1 = ctrl[seg, axis, 1] - p0
+    d2 = ctrl[seg, axis, 2] - p0
+    d3 = ctrl[seg, axis, 3] - p0
+    d4 = ctrl[seg, axis, 4] - p0
+    d5 = ctrl[seg, axis, 5] - p0
+    a1 = 5.0 * d1
+    a2 = 10.0 * (d2 - 2.0 * d1)
+    a3 = 10.0 * (d3 - 3.0 * d2 + 3.0 * d1)
+    a4 = 5.0 * (d4 - 4.0 * d3 + 6.0 * d2 - 4.0 * d1)
+    a5 = d5 - 5.0 * d4 + 10.0 * d3 - 10.0 * d2 + 5.0 * d1
+    return a1, a2, a3, a4, a5
 
 
 @njit(cache=True, inline="always")
@@ -587,19 +605,17 @@ def _solve_u(ctrl, seg, x):
     """Bezier parameter u in [0, 1] with x(u) = x on segment ``seg``; also returns dx/du there.
 
     Halley iteration (cubic convergence) from the linear guess, safeguarded by a bracket
-    [lo, hi] that shrinks with every iterate; a step that leaves the bracket is replaced by
-    bisection. x(u) is strictly increasing on a corner segment, so the root is unique.
+    [lo, hi] that shrinks with every iterate; a step that leaves the bracket, or a step with
+    a non-positive Halley denominator, is replaced by bisection. x(u) is strictly increasing
+    on a corner segment, so the root is unique.
 
     A step ``du`` is accepted as the last one once ``|du| <= _U_TOL``, or once it is small
     (``<= _U_STEP_SMALL``) and the predicted error of ``u + du``, about ``C |du|^3`` with
     ``C`` estimated from the local derivatives, is below ``_U_TOL_PREDICTED``.
     """
     x0 = ctrl[seg, 0, 0]
-    x5 = ctrl[seg, 0, 5]
-    a0, a1, a2, a3, a4, a5 = _power_coeffs(
-        x0, ctrl[seg, 0, 1], ctrl[seg, 0, 2], ctrl[seg, 0, 3], ctrl[seg, 0, 4], x5
-    )
-    # Power-basis coefficients of the first, second and third derivatives of x(u).
+    a1, a2, a3, a4, a5 = _power_coeffs(ctrl, seg, 0)
+    # Coefficients of the first, second and third derivatives of x(u).
     b1 = 2.0 * a2
     b2 = 3.0 * a3
     b3 = 4.0 * a4
@@ -610,7 +626,8 @@ def _solve_u(ctrl, seg, x):
     d2 = 2.0 * c2
     d3 = 3.0 * c3
 
-    u = (x - x0) / (x5 - x0)
+    xr = x - x0
+    u = xr / (ctrl[seg, 0, 5] - x0)
     if u <= 0.0:
         return 0.0, a1
     if u >= 1.0:
@@ -619,7 +636,7 @@ def _solve_u(ctrl, seg, x):
     lo = 0.0
     hi = 1.0
     for _ in range(_MAX_ITER):
-        f = ((((a5 * u + a4) * u + a3) * u + a2) * u + a1) * u + a0 - x
+        f = (((((a5 * u + a4) * u + a3) * u + a2) * u + a1) * u) - xr
         dx = (((b4 * u + b3) * u + b2) * u + b1) * u + a1
         ddx = ((c3 * u + c2) * u + c1) * u + b1
         den = dx * dx - 0.5 * f * ddx
@@ -672,31 +689,24 @@ def curve_value_slope(ctrl: np.ndarray, x: float) -> tuple[float, float]:
     -------
     value : float
     slope : float
-        First derivative dy/dx. Outside the spline's x-range the curve is the straight line
-        through the end point with the end slope.
+        First derivative dy/dx. At and beyond the ends of the spline's x-range the curve is
+        the straight line through the end point with the end slope.
     """
     n = ctrl.shape[0]
     xa = ctrl[0, 0, 0]
-    if x < xa:
+    if x <= xa:
         slope = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
         return ctrl[0, 1, 0] + slope * (x - xa), slope
     xb = ctrl[n - 1, 0, 5]
-    if x > xb:
+    if x >= xb:
         slope = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
         return ctrl[n - 1, 1, 5] + slope * (x - xb), slope
 
     seg = _find_segment(ctrl, x)
     u, dxdu = _solve_u(ctrl, seg, x)
-    c0, c1, c2, c3, c4, c5 = _power_coeffs(
-        ctrl[seg, 1, 0],
-        ctrl[seg, 1, 1],
-        ctrl[seg, 1, 2],
-        ctrl[seg, 1, 3],
-        ctrl[seg, 1, 4],
-        ctrl[seg, 1, 5],
-    )
-    y = ((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u + c0
-    dydu = ((((5.0 * c5 * u + 4.0 * c4) * u + 3.0 * c3) * u + 2.0 * c2) * u) + c1
+    c1, c2, c3, c4, c5 = _power_coeffs(ctrl, seg, 1)
+    y = ctrl[seg, 1, 0] + (((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u)
+    dydu = (((5.0 * c5 * u + 4.0 * c4) * u + 3.0 * c3) * u + 2.0 * c2) * u + c1
     return y, dydu / dxdu
 
 
@@ -714,26 +724,20 @@ def curve_value(ctrl: np.ndarray, x: float) -> float:
     Returns
     -------
     float
-        Curve value; linear extrapolation with the end slope outside the spline's x-range.
+        Curve value; at and beyond the ends of the spline's x-range, the straight line
+        through the end point with the end slope.
     """
     n = ctrl.shape[0]
     xa = ctrl[0, 0, 0]
-    if x < xa:
+    if x <= xa:
         slope = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
         return ctrl[0, 1, 0] + slope * (x - xa)
     xb = ctrl[n - 1, 0, 5]
-    if x > xb:
+    if x >= xb:
         slope = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
         return ctrl[n - 1, 1, 5] + slope * (x - xb)
 
     seg = _find_segment(ctrl, x)
     u, _ = _solve_u(ctrl, seg, x)
-    c0, c1, c2, c3, c4, c5 = _power_coeffs(
-        ctrl[seg, 1, 0],
-        ctrl[seg, 1, 1],
-        ctrl[seg, 1, 2],
-        ctrl[seg, 1, 3],
-        ctrl[seg, 1, 4],
-        ctrl[seg, 1, 5],
-    )
-    return ((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u + c0
+    c1, c2, c3, c4, c5 = _power_coeffs(ctrl, seg, 1)
+    return ctrl[seg, 1, 0] + (((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u)

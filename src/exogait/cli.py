@@ -1,0 +1,133 @@
+"""Command-line interface: ``exogait simulate | scenarios | bench``.
+
+User mistakes (bad files, keys, values, paths) print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from exogait import __version__
+from exogait.errors import ExogaitError
+
+
+class _Group(click.Group):
+    """Turn ExogaitError into a one-line message and exit status 2."""
+
+    def invoke(self, ctx: click.Context):  # type: ignore[override]
+        try:
+            return super().invoke(ctx)
+        except ExogaitError as e:
+            click.echo(f"exogait: error: {e}", err=True)
+            sys.exit(2)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="exogait")
+def main() -> None:
+    """Predictive simulation of a human walking with a hip exoskeleton."""
+
+
+@main.command()
+@click.option("--scenario", "scenario_name", default="flat-1.0", show_default=True,
+              help="A shipped scenario name (see `exogait scenarios`) or a .toml file.")
+@click.option("--params", "params_file", default=None,
+              help="Reflex parameter file (name = value); default: the scenario's.")
+@click.option("--model", "model_file", default=None, type=click.Path(dir_okay=False),
+              help="Model file (TOML); default: the shipped H0914 + exoskeleton model.")
+@click.option("--duration", type=float, default=None, help="Simulated time in s (default 10).")
+@click.option("--mode", type=click.Choice(["fast", "paper"]), default="fast", show_default=True,
+              help="fast: semi-implicit 1 ms; paper: RK4 0.5 ms (NOTES 22).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Results directory (created or replaced).")
+@click.option("--quiet", is_flag=True, help="No progress display or summary.")
+def simulate(scenario_name: str, params_file: str | None, model_file: str | None,
+             duration: float | None, mode: str, out_dir: str, quiet: bool) -> None:
+    """Simulate a scenario and write summary.json and timeseries.csv to --out."""
+    from exogait.io.results import check_output_dir, write_results
+    from exogait.model.loader import default_model_path, load_model
+    from exogait.scenario import load_scenario
+    from exogait.simulate import load_params
+    from exogait.simulate import simulate as run_sim
+
+    if duration is not None and not (duration > 0 and duration < 1e6):
+        raise ExogaitError(f"--duration: must be a positive number of seconds, got {duration}")
+    check_output_dir(out_dir)
+    model = load_model(model_file)
+    scenario = load_scenario(scenario_name)
+    params, psrc = load_params(params_file, scenario)
+    dur = scenario.duration if duration is None else duration
+
+    if quiet or dur < 3.0:
+        result = run_sim(model, scenario, params, duration=dur, mode=mode, params_source=psrc)
+    else:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        with Progress(TextColumn("simulating {task.description}"), BarColumn(),
+                      TextColumn("{task.completed:.2f}/{task.total:.1f} s"),
+                      TimeRemainingColumn(), transient=True,
+                      console=_stderr_console()) as bar:
+            task = bar.add_task(scenario.name, total=dur)
+            result = run_sim(model, scenario, params, duration=dur, mode=mode,
+                             params_source=psrc,
+                             progress=lambda t, _d: bar.update(task, completed=t))
+    wall = result.summary.pop("wall_time_s")
+    scen_text = Path(scenario.source).read_text()
+    model_text = Path(model_file or default_model_path()).read_text()
+    target = write_results(out_dir, result, scenario_text=scen_text, model_text=model_text)
+    if not quiet:
+        s = result.summary
+        cot = s["cost_of_transport_J_per_kg_m"]
+        click.echo(f"{scenario.name} ({mode}): {s['stop_reason']} after "
+                   f"{s['simulated_time_s']:.3f} s; distance {s['distance_m']:.3f} m, "
+                   f"mean speed {s['mean_speed_m_s']:.3f} m/s, metabolic energy "
+                   f"{s['metabolic_energy_J']:.1f} J"
+                   + (f", CoT {cot:.2f} J/(kg m)" if cot is not None else "")
+                   + f"; {s['simulated_time_s'] / wall:.0f}x real time")
+        click.echo(f"results: {target}/summary.json, timeseries.csv")
+
+
+def _stderr_console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+@main.command()
+def scenarios() -> None:
+    """List the shipped scenarios."""
+    from exogait.scenario import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        s = load_scenario(name)
+        click.echo(f"{name:12s} {s.description}")
+
+
+@main.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--repeats", type=click.IntRange(1, 100), default=5, show_default=True)
+@click.option("--no-opensim", is_flag=True, help="Skip the OpenSim comparison.")
+@click.option("--compile-time", is_flag=True,
+              help="Also measure the one-time JIT compile cost (fresh process, empty cache).")
+@click.option("--opensim-duration", type=click.FloatRange(0.01, 100.0), default=10.0,
+              show_default=True, help="Simulated seconds for the OpenSim run.")
+def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
+          opensim_duration: float) -> None:
+    """Time the simulation step (and OpenSim on the same model)."""
+    from exogait.bench import run_bench
+
+    res = run_bench(repeats, with_opensim=not no_opensim, with_compile=compile_time,
+                    opensim_duration=opensim_duration)
+    if as_json:
+        click.echo(json.dumps(res))
+    else:
+        for k, v in res.items():
+            click.echo(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
+
+
+if __name__ == "__main__":
+    main()
