@@ -257,33 +257,32 @@ def test_energy_conservation_passive_undamped(model, k_spring):
           f"max |E-E0|/T0 = {rel:.2e}")
     assert y[1] < y0[1] - 10.0  # it fell freely (no contact)
     assert rel < 1e-6
-    # the exo segments take part: their own energy varies by a non-negligible amount
-    # (after removing the free-fall trend common to all segments, their kinetic energy is not
-    # constant), so the conservation above covers them
+    # the exo segments take part: their own energy changes by far more than the drift (the
+    # joint reactions work on them), so the conservation above includes them
     exo_e = np.array(exo_e)
-    assert np.ptp(np.diff(exo_e)) > 1e-6 * T0
+    print(f"exo segments' own energy range: {np.ptp(exo_e):.3f} J")
+    assert np.ptp(exo_e) > 1e-3 * T0
 
 
-def test_exo_segment_energy_exchange(model):
-    """With k_int = d_int = 0 the exo segment is a free pendulum: in free fall (uniform gravity
-    drops out of relative motion) its angular velocity relative to inertial space is constant
-    when the upper body and thighs are at rest relative to each other... (checked
-    loosely): here, simply, the exo energy is part of the total and changes over time while
-    T + V stays constant (covered above); this test checks the free-pendulum limit exactly:
-    a single exo segment with the rest of the body locked is not available, so check the exo
-    rows of D and h against the pendulum formulas."""
+def test_exo_segment_is_free_pendulum(model):
+    """With k_int = d_int = 0 the exo thigh is a pendulum hanging from the hip of the upper body:
+    its row of D couples it only to the upper-body coordinates, D[e, e] is its inertia about the
+    hip axis, and with the upper body at rest h[e] is its gravity torque m g (x_com - x_hip)
+    whatever the human legs do."""
     sk = Skeleton(model)
     rng = np.random.default_rng(7)
-    for _ in range(10):
+    for _ in range(20):
         q = random_q(rng)
         qd = rng.normal(size=N_DOF)
+        qd[:3] = 0.0
         D, h = sk.dyn(q, qd)
         for side, exo in enumerate(EXO):
             s = SEG_EXO[side]
             m = model.mass[s]
             c = model.com[s]
-            i_hip = model.inertia[s] + m * (c @ c)  # inertia about the hip axis
-            assert np.isclose(D[exo, exo], i_hip, rtol=1e-13)
-            # coupled only to the upper body (x, y, q_UB) and itself: not to the human leg
+            assert np.isclose(D[exo, exo], model.inertia[s] + m * (c @ c), rtol=1e-13)
             others = [j for j in range(N_DOF) if j not in (0, 1, 2, exo)]
             assert np.all(D[exo, others] == 0.0)
+            px, _ = body_point(s, c[0], c[1], sk.theta, sk.origin)
+            assert np.isclose(h[exo], m * model.gravity * (px - sk.origin[s, 0]), rtol=1e-12,
+                              atol=1e-12)

@@ -129,5 +129,46 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
             click.echo(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
 
 
+@main.command()
+@click.option("--scenario", "scenario_name", default=None,
+              help="Scenario name or .toml file (required unless --resume).")
+@click.option("--init", "init_file", default=None,
+              help="Initial parameter file (default: the scenario's parameter set).")
+@click.option("--model", "model_file", default=None, type=click.Path(dir_okay=False),
+              help="Model file (default: the shipped model).")
+@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
+              help="Run directory (history.csv, checkpoint.pkl, best.params, best/).")
+@click.option("--workers", type=click.IntRange(1, 4096), default=None,
+              help="Local worker processes (default: all cores).")
+@click.option("--popsize", type=click.IntRange(2, 10000), default=None,
+              help="CMA-ES population (default 13, the paper's).")
+@click.option("--sigma", type=click.FloatRange(min=1e-9, min_open=False), default=None,
+              help="Initial step size in normalised units (default 0.01, the paper's).")
+@click.option("--max-generations", type=click.IntRange(1, 10**7), default=None,
+              help="Generation limit (default 100).")
+@click.option("--seed", type=int, default=None, help="Random seed (default 1).")
+@click.option("--start-step", type=click.IntRange(1, 2), default=None,
+              help="1: J1 then J2 (the paper's protocol); 2: J2 only, from --init.")
+@click.option("--duration", type=click.FloatRange(min=0.01), default=None,
+              help="Simulated seconds per evaluation (default: the scenario's, 10 s).")
+@click.option("--mode", type=click.Choice(["fast", "paper"]), default=None)
+@click.option("--executor", type=click.Choice(["local", "dask"]), default=None)
+@click.option("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT.")
+@click.option("--resume", "resume_dir", default=None, type=click.Path(file_okay=False),
+              help="Continue the run in this directory from its last checkpoint.")
+@click.option("--quiet", is_flag=True)
+def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
+             max_generations, seed, start_step, duration, mode, executor, scheduler,
+             resume_dir, quiet) -> None:
+    """Optimise the 29 reflex parameters with the paper's two-step CMA-ES."""
+    from exogait.optimize.cli_support import run_optimize
+
+    run_optimize(scenario_name=scenario_name, init_file=init_file, model_file=model_file,
+                 out_dir=out_dir, workers=workers, popsize=popsize, sigma=sigma,
+                 max_generations=max_generations, seed=seed, start_step=start_step,
+                 duration=duration, mode=mode, executor=executor, scheduler=scheduler,
+                 resume_dir=resume_dir, quiet=quiet)
+
+
 if __name__ == "__main__":
     main()

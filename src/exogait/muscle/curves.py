@@ -741,3 +741,292 @@ def curve_value(ctrl: np.ndarray, x: float) -> float:
     u, _ = _solve_u(ctrl, seg, x)
     c1, c2, c3, c4, c5 = _power_coeffs(ctrl, seg, 1)
     return ctrl[seg, 1, 0] + (((((c5 * u + c4) * u + c3) * u + c2) * u + c1) * u)
+
+
+# --------------------------------------------------------------------------------------------
+# Tabulated curves: piecewise quintic Hermite polynomials in x (fast evaluation)
+# --------------------------------------------------------------------------------------------
+
+# Layout of a curve table (one C-contiguous float64 1-D array; see tabulate()).
+_TAB_HEADER = 8
+_TAB_SEG = 4
+_TAB_COEF = 6
+
+#: Default number of equal cells per Bezier segment used by :func:`tabulate`. With 32
+#: cells the tables of the default curves and of random valid parameter sets reproduce
+#: the Bezier curves to about 1e-15 in value and better than 1e-13 in slope (see tabulate).
+DEFAULT_CELLS_PER_SEGMENT = 32
+
+
+def _bezier_ld(ctrl: np.ndarray, seg: int, axis: int) -> np.ndarray:
+    """Power-basis coefficients a0..a5 (a0 = p0) of one coordinate, in extended precision."""
+    p = ctrl[seg, axis, :].astype(np.longdouble)
+    d = p - p[0]
+    a = np.empty(6, dtype=np.longdouble)
+    a[0] = p[0]
+    a[1] = 5 * d[1]
+    a[2] = 10 * (d[2] - 2 * d[1])
+    a[3] = 10 * (d[3] - 3 * d[2] + 3 * d[1])
+    a[4] = 5 * (d[4] - 4 * d[3] + 6 * d[2] - 4 * d[1])
+    a[5] = d[5] - 5 * d[4] + 10 * d[3] - 10 * d[2] + 5 * d[1]
+    return a
+
+
+def _poly_ld(a: np.ndarray, u: np.ndarray, skip_a0: bool = False) -> tuple:
+    """p(u) - (a0 if skip_a0), p'(u), p''(u) of a quintic in power basis (Horner)."""
+    p = np.full(u.shape, a[5], dtype=np.longdouble)
+    d1 = np.zeros(u.shape, dtype=np.longdouble)
+    d2 = np.zeros(u.shape, dtype=np.longdouble)
+    for k in range(4, -1, -1):
+        d2 = d2 * u + 2 * d1
+        d1 = d1 * u + p
+        p = p * u + (0 if (k == 0 and skip_a0) else a[k])
+    return p, d1, d2
+
+
+def _segment_edge_derivatives(
+    ctrl: np.ndarray, seg: int, x_edges: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact y, dy/dx and d2y/dx2 of Bezier segment ``seg`` at the given x (extended precision).
+
+    ``x_edges`` (longdouble) must be increasing, start at the segment's first x and end at
+    its last x; the end points get u = 0 and u = 1 exactly. Interior u start from the numba
+    solver and are polished by Newton steps in extended precision.
+    """
+    ax = _bezier_ld(ctrl, seg, 0)
+    ay = _bezier_ld(ctrl, seg, 1)
+    n = x_edges.size
+    u = np.empty(n, dtype=np.longdouble)
+    u[0] = 0
+    u[-1] = 1
+    for i in range(1, n - 1):
+        u[i] = _solve_u(ctrl, seg, float(x_edges[i]))[0]
+    xr = x_edges[1:-1] - ax[0]
+    ui = u[1:-1]
+    for _ in range(4):
+        f, fu, _ = _poly_ld(ax, ui, skip_a0=True)
+        ui = np.clip(ui - (f - xr) / fu, 0, 1)
+    u[1:-1] = ui
+    _, xu, xuu = _poly_ld(ax, u)
+    y, yu, yuu = _poly_ld(ay, u)
+    return y, yu / xu, (yuu * xu - yu * xuu) / xu**3
+
+
+def _hermite_coeffs(y0, d0, s0, y1, d1, s1, h) -> np.ndarray:
+    """Quintic Hermite on [0, 1] in s = t / h matching value, slope, curvature at both ends.
+
+    Arguments are value, x-slope and x-curvature at the cell's two ends and the cell width
+    (arrays, extended precision). Returns power-basis coefficients c0..c5 of p(s), shape
+    ``(n_cells, 6)``.
+    """
+    v0 = d0 * h
+    v1 = d1 * h
+    w0 = s0 * h * h
+    w1 = s1 * h * h
+    delta = y1 - y0 - v0 - 0.5 * w0
+    delta1 = v1 - v0 - w0
+    delta2 = w1 - w0
+    c = np.empty((y0.size, 6), dtype=np.longdouble)
+    c[:, 0] = y0
+    c[:, 1] = v0
+    c[:, 2] = 0.5 * w0
+    c[:, 3] = 10 * delta - 4 * delta1 + 0.5 * delta2
+    c[:, 4] = -15 * delta + 7 * delta1 - delta2
+    c[:, 5] = 6 * delta - 3 * delta1 + 0.5 * delta2
+    return c
+
+
+def tabulate(ctrl: np.ndarray, cells_per_segment: int = DEFAULT_CELLS_PER_SEGMENT) -> np.ndarray:
+    """Tabulate a Bezier-spline curve as a C2 piecewise quintic polynomial in x.
+
+    Each Bezier segment ``k``, with x-range ``[x0_k, x1_k]``, is split into
+    ``cells_per_segment`` equal cells of width ``h_k``. At every cell edge the exact value,
+    slope ``y' = y_u / x_u`` and curvature ``y'' = (y_uu x_u - y_u x_uu) / x_u^3`` of the
+    Bezier curve are computed (u solved to extended precision), and each cell holds the
+    quintic Hermite interpolant of these six numbers. Every cell lies inside one segment,
+    where the curve is analytic, so the interpolation error is O(h^6) (slope O(h^5)); the
+    table is C2 everywhere: across cell edges by construction, across segment joints because
+    both sides use the same joint data (the Bezier spline itself is C2 there; the left and
+    right Bezier values, which agree to rounding error, are averaged), and at the ends, where
+    the spline's curvature vanishes, into the linear extrapolation.
+
+    With the default 32 cells per segment the maximum deviation from
+    :func:`curve_value_slope` (20000 points per curve, default H0914M curves) is about
+    5e-16 in value and 6e-14 in slope (dominated by the tendon curve, slope up to 28);
+    16 cells give about 2e-13 / 2e-11, 64 cells reach round-off.
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        Control points, shape ``(n_segments, 2, 6)``, as built by this module.
+    cells_per_segment : int
+        Number of equal cells per Bezier segment (>= 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        C-contiguous float64 1-D table, evaluated by :func:`table_value` and
+        :func:`table_value_slope`. Layout (``n = n_segments``, ``m = cells_per_segment``)::
+
+            [0]   n (as float)
+            [1:4] x_first, y_first, slope_first   left linear extrapolation x <= x_first
+            [4:7] x_last,  y_last,  slope_last    right linear extrapolation x >= x_last
+            [7]   m (as float)
+            [8 + 4 k : 12 + 4 k], k = 0..n-1      segment record:
+                  x0_k, inv_h_k = m / (x1_k - x0_k), first_k, m - 1
+                  (first_k: index in the table of cell 0's first coefficient)
+            [first_k + 6 i : first_k + 6 i + 6]  cell i of segment k: c0..c5 with
+                  y(x) = c0 + c1 s + ... + c5 s^5,  s = (x - x0_k) inv_h_k - i  in [0, 1]
+                  (normalised local variable; dy/dx = inv_h_k dy/ds)
+
+        Total length ``8 + 4 n + 6 n m``. The extrapolation lines are those of
+        :func:`curve_value` (end points and control-point end slopes, bit for bit).
+
+    Raises
+    ------
+    ValueError
+        On a malformed ``ctrl`` or ``cells_per_segment < 1``.
+    """
+    ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
+    if ctrl.ndim != 3 or ctrl.shape[1:] != (2, 6) or ctrl.shape[0] < 1:
+        raise ValueError(f"ctrl must have shape (n_segments, 2, 6), got {ctrl.shape}")
+    m = int(cells_per_segment)
+    if m != cells_per_segment or m < 1:
+        raise ValueError(f"cells_per_segment must be an integer >= 1, got {cells_per_segment!r}")
+    n = ctrl.shape[0]
+    if not np.all(ctrl[:, 0, 5] > ctrl[:, 0, 0]) or not np.all(ctrl[1:, 0, 0] >= ctrl[:-1, 0, 5]):
+        raise ValueError("segments must have increasing, non-overlapping x-ranges")
+
+    first = _TAB_HEADER + _TAB_SEG * n
+    tab = np.empty(first + _TAB_COEF * n * m, dtype=np.float64)
+    xa = ctrl[0, 0, 0]
+    xb = ctrl[n - 1, 0, 5]
+    tab[0] = n
+    tab[1] = xa
+    tab[2] = ctrl[0, 1, 0]
+    tab[3] = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
+    tab[4] = xb
+    tab[5] = ctrl[n - 1, 1, 5]
+    tab[6] = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
+    tab[7] = m
+
+    edges = []
+    for k in range(n):
+        x0 = ctrl[k, 0, 0]
+        inv_h = m / (ctrl[k, 0, 5] - x0)
+        h = 1 / np.longdouble(inv_h)
+        xe = np.longdouble(x0) + np.arange(m + 1, dtype=np.longdouble) * h
+        xe[-1] = ctrl[k, 0, 5]
+        edges.append([h, *_segment_edge_derivatives(ctrl, k, xe)])
+        r = _TAB_HEADER + _TAB_SEG * k
+        tab[r : r + 4] = (x0, inv_h, first + _TAB_COEF * m * k, m - 1)
+    # Shared data at segment joints: average the two one-sided Bezier evaluations.
+    for k in range(n - 1):
+        left, right = edges[k], edges[k + 1]
+        for j in (1, 2, 3):
+            mean = 0.5 * (left[j][-1] + right[j][0])
+            left[j][-1] = mean
+            right[j][0] = mean
+    for k, (h, y, d, s) in enumerate(edges):
+        c = _hermite_coeffs(y[:-1], d[:-1], s[:-1], y[1:], d[1:], s[1:], h)
+        start = first + _TAB_COEF * m * k
+        tab[start : start + _TAB_COEF * m] = c.astype(np.float64).ravel()
+    return tab
+
+
+@njit(cache=True, inline="always")
+def _table_cell(tab, x):
+    """Coefficient row, local variable s and inverse cell width for x_first < x < x_last."""
+    n = int(tab[0])
+    r = _TAB_HEADER
+    for j in range(1, n):
+        if x >= tab[_TAB_HEADER + _TAB_SEG * j]:
+            r = _TAB_HEADER + _TAB_SEG * j
+    inv_h = tab[r + 1]
+    u = (x - tab[r]) * inv_h
+    i = int(u)
+    imax = int(tab[r + 3])
+    if i > imax:
+        i = imax
+    return int(tab[r + 2]) + _TAB_COEF * i, u - i, inv_h
+
+
+@njit(cache=True)
+def table_value_slope(tab: np.ndarray, x: float) -> tuple[float, float]:
+    """Value and slope dy/dx of a tabulated curve (see :func:`tabulate`) at ``x``.
+
+    Parameters
+    ----------
+    tab : numpy.ndarray
+        Table from :func:`tabulate`.
+    x : float
+        Curve argument.
+
+    Returns
+    -------
+    value : float
+    slope : float
+        At and beyond the ends of the x-range: the straight line through the end point
+        with the end slope, as :func:`curve_value_slope`. NaN gives NaN.
+    """
+    if x <= tab[1]:
+        return tab[2] + tab[3] * (x - tab[1]), tab[3]
+    if not x < tab[4]:
+        return tab[5] + tab[6] * (x - tab[4]), tab[6]
+    row, s, inv_h = _table_cell(tab, x)
+    c5 = tab[row + 5]
+    c4 = tab[row + 4]
+    c3 = tab[row + 3]
+    c2 = tab[row + 2]
+    c1 = tab[row + 1]
+    y = ((((c5 * s + c4) * s + c3) * s + c2) * s + c1) * s + tab[row]
+    dy = (((5.0 * c5 * s + 4.0 * c4) * s + 3.0 * c3) * s + 2.0 * c2) * s + c1
+    return y, dy * inv_h
+
+
+@njit(cache=True)
+def table_value(tab: np.ndarray, x: float) -> float:
+    """Value of a tabulated curve (see :func:`tabulate`) at ``x``.
+
+    Parameters
+    ----------
+    tab : numpy.ndarray
+        Table from :func:`tabulate`.
+    x : float
+        Curve argument.
+
+    Returns
+    -------
+    float
+        Equal to ``table_value_slope(tab, x)[0]``; linear extrapolation beyond the ends.
+    """
+    if x <= tab[1]:
+        return tab[2] + tab[3] * (x - tab[1])
+    if not x < tab[4]:
+        return tab[5] + tab[6] * (x - tab[4])
+    row, s, _ = _table_cell(tab, x)
+    return (
+        (((tab[row + 5] * s + tab[row + 4]) * s + tab[row + 3]) * s + tab[row + 2]) * s
+        + tab[row + 1]
+    ) * s + tab[row]
+
+
+def tabulate_curves(
+    cs: CurveSet, cells_per_segment: int = DEFAULT_CELLS_PER_SEGMENT
+) -> CurveSet:
+    """Tabulate all four curves of a :class:`CurveSet` (see :func:`tabulate`).
+
+    Parameters
+    ----------
+    cs : CurveSet
+        Control-point arrays.
+    cells_per_segment : int
+        Cells per Bezier segment.
+
+    Returns
+    -------
+    CurveSet
+        The same fields, each holding a 1-D table for :func:`table_value` /
+        :func:`table_value_slope`.
+    """
+    return CurveSet(*(tabulate(ctrl, cells_per_segment) for ctrl in cs))

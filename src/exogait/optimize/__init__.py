@@ -1,0 +1,1 @@
+"""exogait.optimize: two-step CMA-ES of the reflex parameters."""

@@ -1,0 +1,135 @@
+"""``exogait optimize``: configuration, executor, live display, Ctrl-C, final outputs."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from exogait.errors import ExogaitError
+from exogait.optimize.runner import OptimizeConfig, Optimizer, write_config
+
+DEFAULTS = {"popsize": 13, "sigma": 0.01, "max_generations": 100, "seed": 1, "start_step": 1,
+            "mode": "fast", "executor": "local"}
+
+
+def make_executor(cfg: OptimizeConfig):
+    from exogait.optimize.executors import DaskExecutor, LocalExecutor
+
+    if cfg.executor == "dask":
+        return DaskExecutor(cfg.scheduler)
+    return LocalExecutor(cfg.workers or None)
+
+
+def _new_config(scenario_name: str | None, init_file: str | None, model_file: str | None,
+                **kw: Any) -> OptimizeConfig:
+    from exogait.control.reflex import params_to_array
+    from exogait.io.params import read_params
+    from exogait.model.loader import default_model_path, load_model
+    from exogait.scenario import load_scenario, resolve_params_path
+
+    if scenario_name is None:
+        raise ExogaitError("--scenario is required (or --resume DIR)")
+    scen = load_scenario(scenario_name)
+    model_path = str(Path(model_file).resolve()) if model_file else str(default_model_path())
+    load_model(model_path)  # validate once here: a bad file is a user error, not a worker crash
+    src = resolve_params_path(init_file) if init_file else resolve_params_path(
+        scen.params_source)
+    w0 = params_to_array(read_params(src))
+    vals = {k: (kw[k] if kw.get(k) is not None else DEFAULTS.get(k)) for k in kw}
+    return OptimizeConfig(scenario=str(Path(scen.source).resolve()), model=model_path,
+                          init_params=w0.tolist(), init_source=str(src), **vals)
+
+
+def run_optimize(*, scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
+                 max_generations, seed, start_step, duration, mode, executor, scheduler,
+                 resume_dir, quiet) -> None:
+    if resume_dir is not None:
+        out = Path(resume_dir)
+        overrides = {"max_generations": max_generations, "workers": workers,
+                     "executor": executor, "scheduler": scheduler}
+        opt = Optimizer.resume(out, make_executor, overrides)
+    else:
+        if out_dir is None:
+            raise ExogaitError("--out DIR is required for a new run")
+        out = Path(out_dir)
+        if (out / "checkpoint.pkl").exists():
+            raise ExogaitError(f"{out}: holds a run already (use --resume {out}, or another "
+                               f"--out)")
+        cfg = _new_config(scenario_name, init_file, model_file, popsize=popsize, sigma=sigma,
+                          max_generations=max_generations, seed=seed, start_step=start_step,
+                          duration=duration, mode=mode, workers=workers or 0,
+                          executor=executor, scheduler=scheduler)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ExogaitError(f"{out}: cannot create run directory ({e.strerror})") from None
+        write_config(out, cfg)
+        opt = Optimizer(cfg, out, make_executor(cfg))
+    try:
+        state = _run_with_display(opt, quiet)
+    except KeyboardInterrupt:
+        opt.checkpoint()
+        opt.executor.close()
+        click.echo(f"interrupted: checkpoint written after generation "
+                   f"{opt.state.generation}; continue with exogait optimize --resume {out}",
+                   err=True)
+        sys.exit(130)
+    opt.executor.close()
+    _finish(opt, out, quiet)
+    if not quiet:
+        click.echo(f"{state.stop_reason}; {state.generation} generations, "
+                   f"{state.evaluations} evaluations, {state.wall_time_s:.0f} s; step "
+                   f"{state.step}, best J = {state.best_J:.6g}")
+
+
+def _run_with_display(opt: Optimizer, quiet: bool):
+    if quiet:
+        return opt.run()
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    t0 = time.perf_counter()
+    evals0 = opt.state.evaluations
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=False) as bar:
+        task = bar.add_task("starting", total=opt.cfg.max_generations,
+                            completed=opt.state.generation)
+
+        def show(row: dict[str, Any], o: Optimizer) -> None:
+            rate = (o.state.evaluations - evals0) / max(time.perf_counter() - t0, 1e-9)
+            bar.update(task, completed=row["generation"],
+                       description=f"gen {row['generation']} step {row['step']} "
+                                   f"best J {row['best_J']:.4g} {rate:.1f} evals/s")
+
+        return opt.run(progress=show)
+
+
+def _finish(opt: Optimizer, out: Path, quiet: bool) -> None:
+    from exogait.io.params import write_params
+    from exogait.io.results import write_results
+    from exogait.model.loader import load_model
+    from exogait.scenario import load_scenario
+    from exogait.simulate import simulate
+
+    best = opt.best_params()
+    write_params(out / "best.params", best,
+                 header=f"Best parameters of exogait optimize (step {opt.state.step}, "
+                        f"J = {opt.state.best_J:.6g}, generation {opt.state.generation}).")
+    model = load_model(opt.cfg.model)
+    scen = load_scenario(opt.cfg.scenario)
+    import numpy as np
+
+    res = simulate(model, scen, np.array(list(best.values())), duration=opt.cfg.duration,
+                   mode=opt.cfg.mode, params_source=str(out / "best.params"))
+    res.summary.pop("wall_time_s", None)
+    write_results(out / "best", res, scenario_text=Path(scen.source).read_text(),
+                  model_text=Path(opt.cfg.model).read_text())
+    if not quiet:
+        s = res.summary
+        click.echo(f"best: {s['stop_reason']} after {s['simulated_time_s']:.2f} s, "
+                   f"{s['distance_m']:.2f} m, {s['mean_speed_m_s']:.3f} m/s -> "
+                   f"{out / 'best.params'}, {out / 'best'}/")

@@ -1,0 +1,60 @@
+"""The search space: physiological bounds and the normalisation CMA-ES works in.
+
+CMA-ES searches x in R^29 with w = w0 + s * x, where w0 are the initial parameters and
+s_i = max(|w0_i|, 0.05): a step of sigma = 0.01 (the paper's) is a 1 % change of each nonzero
+parameter. Bounds (the ranges of SCONE's Geyer-Herr controller, with the paper's sign
+convention: the equations carry the signs, so gains are >= 0):
+
+* gains K_*: [0, 10]; reference lengths l0_*: [0, 2] (l_M / l_opt);
+* constant stimulations C*: [-1, 1] (a negative constant inhibits: {.}_+ clips the sum);
+* q_knee_threshold: [0, 1] rad of knee flexion; q0_UB: [-1, 1] rad (pelvis_tilt convention).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from exogait.control.reflex import PARAM_NAMES
+
+SCALE_FLOOR = 0.05
+
+
+def bounds() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the 29 parameters (PARAM_NAMES order)."""
+    lo, hi = [], []
+    for n in PARAM_NAMES:
+        if n.startswith("K_"):
+            lo.append(0.0)
+            hi.append(10.0)
+        elif n.startswith("l0_"):
+            lo.append(0.0)
+            hi.append(2.0)
+        elif n.startswith("C"):
+            lo.append(-1.0)
+            hi.append(1.0)
+        elif n == "q_knee_threshold":
+            lo.append(0.0)
+            hi.append(1.0)
+        elif n == "q0_UB":
+            lo.append(-1.0)
+            hi.append(1.0)
+        else:  # pragma: no cover - every name is covered above
+            raise ValueError(n)
+    return np.array(lo), np.array(hi)
+
+
+def scales(w0: np.ndarray) -> np.ndarray:
+    """Normalisation scales s_i = max(|w0_i|, 0.05)."""
+    return np.maximum(np.abs(w0), SCALE_FLOOR)
+
+
+def to_params(x: np.ndarray, w0: np.ndarray) -> np.ndarray:
+    """Parameters w from a normalised point x."""
+    return w0 + scales(w0) * np.asarray(x, dtype=np.float64)
+
+
+def normalised_bounds(w0: np.ndarray) -> tuple[list[float], list[float]]:
+    """Bounds on x for cma's ``bounds`` option."""
+    lo, hi = bounds()
+    s = scales(w0)
+    return list((lo - w0) / s), list((hi - w0) / s)
