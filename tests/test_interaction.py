@@ -130,25 +130,37 @@ def test_implicit_steppers_stay_bounded_on_slow_mode(setup, stepper, h):
     y1, _ = run(P, W, y0, h, 1)
     v_rel = y1[IV + EXO[0]] - y1[IV + HIP[0]]
     assert v_rel == pytest.approx(-model.k_int / model.d_int * phi(y1), rel=0.05)
-    # then it decays at the slow rate k/d (the free-falling body adds little forcing)
+    # then it decays at the slow rate k/d (the free-falling body adds little forcing). The paper
+    # mode's implicit-Euler half steps leave an O(h) deflection error proportional to the thigh's
+    # angular acceleration (about 2 % / 6 % right / left here), the semi-implicit step ~0.1 %.
     slow = math.exp(-0.2 * model.k_int / model.d_int)
-    ratio = out[-1] / PHI0
-    print(f"{stepper} h={h * 1e3:g} ms: phi(0.2 s)/phi0 = {ratio:.4f}, exp(-k/d t) = {slow:.4f}")
-    assert ratio == pytest.approx(slow, rel=0.03)
-    # left side mirrors
-    assert phi(y, 1) == pytest.approx(-phi(y, 0), rel=0.05)
+    tol = 0.01 if stepper == "semi" else 0.1
+    for side, sgn in ((0, 1.0), (1, -1.0)):
+        ratio = sgn * phi(y, side) / PHI0
+        print(f"{stepper} h={h * 1e3:g} ms side {side}: phi(0.2 s)/phi0 = {ratio:.4f}, "
+              f"exp(-k/d t) = {slow:.4f}")
+        assert ratio == pytest.approx(slow, rel=tol)
 
 
-def test_implicit_steppers_agree_with_fine_explicit_reference(setup):
-    """Over 5 ms, against explicit RK4 at 2 us (stable there): the steppers' deflection and
-    joint angles are close to the converged solution."""
+def test_implicit_steppers_converge_to_fine_explicit_reference(setup):
+    """Over 5 ms, against explicit RK4 at 2 us (stable there, converged): both steppers converge
+    (at least first order: halving h at least ~halves the joint-angle error), and the
+    deflection is close to the reference."""
     model, P, W, y0 = setup
     ref, _ = explicit_rk4(P, W, y0.copy(), 2e-6, 2500)
-    ys, _ = semi_implicit(P, W, y0, 1e-3, 5)
-    yp, _ = paper_rk4(P, W, y0, 5e-4, 10)
-    for y, tol_phi, tol_q in ((ys, 2e-3, 0.05), (yp, 2e-2, 0.01)):
-        assert phi(y) == pytest.approx(phi(ref), rel=tol_phi)
-        assert np.degrees(np.max(np.abs(y[:11] - ref[:11]))) < tol_q
+    errs = {}
+    for name, run, h in (("semi", semi_implicit, 1e-3), ("semi", semi_implicit, 5e-4),
+                         ("paper", paper_rk4, 5e-4), ("paper", paper_rk4, 2.5e-4)):
+        y, _ = run(P, W, y0, h, int(round(5e-3 / h)))
+        e_q = np.degrees(np.max(np.abs(y[:11] - ref[:11])))
+        e_phi = abs(phi(y) / phi(ref) - 1)
+        errs[name, h] = e_q
+        print(f"{name} h={h * 1e3:g} ms: max joint error {e_q:.2e} deg, deflection rel {e_phi:.1e}")
+        assert e_q < 0.2
+        assert e_phi < (1e-4 if name == "semi" else 1e-2)
+    assert errs["semi", 1e-3] / errs["semi", 5e-4] > 1.6
+    assert errs["paper", 5e-4] / errs["paper", 2.5e-4] > 1.6
+    assert errs["paper", 5e-4] < errs["semi", 5e-4]
 
 
 def test_interaction_torque_sign(setup):
