@@ -18,6 +18,8 @@ import pytest
 from exogait.dynamics.interaction import cable_geometry, interaction_torque
 from exogait.dynamics.skeleton import add_point_force, body_point
 from exogait.dynamics.system import (
+    IA,
+    ILM,
     IQ,
     IV,
     NY,
@@ -30,8 +32,8 @@ from exogait.dynamics.system import (
     semi_implicit_step,
 )
 from exogait.model.loader import EXO, HIP, SEG_EXO, load_model
+from exogait.muscle.hill import static_equilibrium_fiber_length
 from exogait.scenario import load_scenario
-from exogait.simulate import initial_state_vector, load_params
 
 PHI0 = 0.01  # rad, initial exo deflection (0.57 deg)
 EXC = np.full(14, 0.01)
@@ -45,13 +47,33 @@ def setup():
     assert model.d_int == pytest.approx(75.0 * 180.0 / math.pi)
     P = make_params(model)
     W = make_work(model)
-    sc = load_scenario("flat-1.0")
-    params, _ = load_params(None, sc)
-    y0 = initial_state_vector(model, sc, params)
+    y0 = walking_start(model, P, W)
     y0[IQ + 1] += 1.0  # lifted 1 m: contact-free for the whole test
     y0[IQ + EXO[0]] += PHI0  # right exo ahead of the thigh, left behind
     y0[IQ + EXO[1]] -= PHI0
     return model, P, W, y0
+
+
+def walking_start(model, P, W):
+    """The flat-1.0 initial posture and velocities (exo aligned with the thighs), activations at
+    EXC, fibres in static equilibrium (as simulate.initial_state_vector, without compiling the
+    controller loop)."""
+    init = load_scenario("flat-1.0").initial_state
+    order = ["pelvis_tx", "pelvis_ty", "pelvis_tilt", "hip_flexion_r", "knee_angle_r",
+             "ankle_angle_r", "hip_flexion_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l",
+             "hip_flexion_l"]
+    y = np.zeros(NY)
+    for i, k in enumerate(order):
+        y[IQ + i] = init["values"][k]
+        y[IV + i] = init["velocities"][k]
+    y[IA:] = EXC
+    y[ILM:IA] = model.l_opt
+    forces(P, W, y, NO_CABLE, 0.0)
+    for m in range(14):
+        y[ILM + m] = static_equilibrium_fiber_length(
+            y[IA + m], W.lmt[m], model.l_opt[m], model.l_slack[m], model.alpha_opt[m],
+            model.curve_afl, model.curve_pfl, model.curve_tfl)
+    return y
 
 
 def phi(y, side=0):
@@ -132,7 +154,7 @@ def test_implicit_steppers_stay_bounded_on_slow_mode(setup, stepper, h):
     assert v_rel == pytest.approx(-model.k_int / model.d_int * phi(y1), rel=0.05)
     # then it decays at the slow rate k/d (the free-falling body adds little forcing). The paper
     # mode's implicit-Euler half steps leave an O(h) deflection error proportional to the thigh's
-    # angular acceleration (about 2 % / 6 % right / left here), the semi-implicit step ~0.1 %.
+    # angular acceleration (3 % / 7 % right / left here), the semi-implicit step ~0.1 %.
     slow = math.exp(-0.2 * model.k_int / model.d_int)
     tol = 0.01 if stepper == "semi" else 0.1
     for side, sgn in ((0, 1.0), (1, -1.0)):

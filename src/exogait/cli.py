@@ -15,24 +15,29 @@ from exogait import __version__
 from exogait.errors import ExogaitError
 
 
-class _Group(click.Group):
-    """Turn ExogaitError into a one-line message and exit status 2."""
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: run the CLI; user mistakes become one line on stderr and exit status 2."""
+    try:
+        rc = cli.main(args=argv, prog_name="exogait", standalone_mode=False)
+    except ExogaitError as e:
+        click.echo(f"exogait: error: {e}", err=True)
+        sys.exit(2)
+    except click.UsageError as e:
+        click.echo(f"exogait: error: {e.format_message()}", err=True)
+        sys.exit(2)
+    except click.Abort:
+        click.echo("exogait: aborted", err=True)
+        sys.exit(130)
+    sys.exit(rc if isinstance(rc, int) else 0)
 
-    def invoke(self, ctx: click.Context):  # type: ignore[override]
-        try:
-            return super().invoke(ctx)
-        except ExogaitError as e:
-            click.echo(f"exogait: error: {e}", err=True)
-            sys.exit(2)
 
-
-@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="exogait")
-def main() -> None:
+def cli() -> None:
     """Predictive simulation of a human walking with a hip exoskeleton."""
 
 
-@main.command()
+@cli.command()
 @click.option("--scenario", "scenario_name", default="flat-1.0", show_default=True,
               help="A shipped scenario name (see `exogait scenarios`) or a .toml file.")
 @click.option("--params", "params_file", default=None,
@@ -42,7 +47,7 @@ def main() -> None:
 @click.option("--duration", type=float, default=None, help="Simulated time in s (default 10).")
 @click.option("--mode", type=click.Choice(["fast", "paper"]), default="fast", show_default=True,
               help="fast: semi-implicit 1 ms; paper: RK4 0.5 ms (NOTES 22).")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("--out", "out_dir", required=True,
               help="Results directory (created or replaced).")
 @click.option("--quiet", is_flag=True, help="No progress display or summary.")
 def simulate(scenario_name: str, params_file: str | None, model_file: str | None,
@@ -97,7 +102,7 @@ def _stderr_console():
     return Console(stderr=True)
 
 
-@main.command()
+@cli.command()
 def scenarios() -> None:
     """List the shipped scenarios."""
     from exogait.scenario import list_scenarios, load_scenario
@@ -107,7 +112,7 @@ def scenarios() -> None:
         click.echo(f"{name:12s} {s.description}")
 
 
-@main.command()
+@cli.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--repeats", type=click.IntRange(1, 100), default=5, show_default=True)
 @click.option("--no-opensim", is_flag=True, help="Skip the OpenSim comparison.")
@@ -129,14 +134,14 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
             click.echo(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
 
 
-@main.command()
+@cli.command()
 @click.option("--scenario", "scenario_name", default=None,
               help="Scenario name or .toml file (required unless --resume).")
 @click.option("--init", "init_file", default=None,
               help="Initial parameter file (default: the scenario's parameter set).")
 @click.option("--model", "model_file", default=None, type=click.Path(dir_okay=False),
               help="Model file (default: the shipped model).")
-@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
+@click.option("--out", "out_dir", default=None,
               help="Run directory (history.csv, checkpoint.pkl, best.params, best/).")
 @click.option("--workers", type=click.IntRange(1, 4096), default=None,
               help="Local worker processes (default: all cores).")
@@ -154,7 +159,7 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
 @click.option("--mode", type=click.Choice(["fast", "paper"]), default=None)
 @click.option("--executor", type=click.Choice(["local", "dask"]), default=None)
 @click.option("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT.")
-@click.option("--resume", "resume_dir", default=None, type=click.Path(file_okay=False),
+@click.option("--resume", "resume_dir", default=None,
               help="Continue the run in this directory from its last checkpoint.")
 @click.option("--quiet", is_flag=True)
 def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,

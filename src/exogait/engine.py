@@ -6,8 +6,9 @@ One call of :func:`run` advances a number of control steps. Per control step (dt
 2. read the sensors, update the gait phase of each leg (NOTES 19) and compute the excitations
    (eqs. 1-8) and the exoskeleton cable forces;
 3. record a row of outputs (optional) and accumulate the objective sums of eqs. (34)-(39);
-4. stop on a fall (COM height below ``fall_fraction`` of its initial height, NOTES 21) or a
-   non-finite state;
+4. stop on a fall (COM height below ``fall_fraction`` of its initial height, NOTES 21), on a
+   stalled gait (a leg made no heel strike for ``max_step_interval`` s: standing still, or
+   hopping on one leg, counts as a fall), or on a non-finite state;
 5. integrate ``n_sub`` substeps with excitations and cable forces held.
 """
 
@@ -58,13 +59,16 @@ STATUS_DONE = 1
 STATUS_FELL = 2
 STATUS_NONFINITE = 3
 STATUS_SINGULAR = 4
+STATUS_STALLED = 5
 
-# cfg: float64[8]
+# cfg: float64[9]
 CFG_SLOPE, CFG_DT, CFG_SUBSTEPS, CFG_MODE, CFG_LOAD_THRESHOLD, CFG_FALL_HEIGHT, CFG_VDES, \
-    CFG_BODY_WEIGHT = range(8)
-# acc: float64[8] objective sums over control steps
+    CFG_BODY_WEIGHT, CFG_MAX_STEP_INTERVAL = range(9)
+N_CFG = 9
+# acc: float64[9] objective sums over control steps, and the gait monitor
 ACC_STEPS, ACC_METABOLIC_J, ACC_VEL_SQ, ACC_ANKLE, ACC_GRF_EXCESS, ACC_X0, ACC_COM_HEIGHT0, \
-    ACC_UNUSED = range(8)
+    ACC_LAST_STRIKE_R, ACC_LAST_STRIKE_L = range(9)
+N_ACC = 9
 # ints: int64[4]
 INT_HEAD, INT_STEP, INT_ROW, INT_BAD_INDEX = range(4)
 # exo_cfg: float64[5]: mode, peak force (N), onset (% cycle), duration (% cycle), stride time (s)
@@ -251,6 +255,14 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
             else:
                 phases[side] = update_phase(before[side], loads[side] > thr, loads[o] > thr,
                                             foot_s[side], foot_s[o])
+        # gait monitor: heel strike = entering early stance from a swing phase
+        stalled = False
+        for side in range(2):
+            if phases[side] == EARLY_STANCE and (before[side] == LANDING
+                                                 or before[side] == EARLY_SWING):
+                acc[ACC_LAST_STRIKE_R + side] = t
+            if t - acc[ACC_LAST_STRIKE_R + side] > cfg[CFG_MAX_STEP_INTERVAL]:
+                stalled = True
         excitations(w, phases, hist, ints[INT_HEAD], delays, exc)
         _exo_forces(exo_cfg, exo_state, before, phases, t, cable)
         # the cable force changed: refresh its generalised force without a full re-evaluation
@@ -291,6 +303,8 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
             ints[INT_ROW] += 1
         if height < cfg[CFG_FALL_HEIGHT] * acc[ACC_COM_HEIGHT0]:
             return STATUS_FELL
+        if stalled:
+            return STATUS_STALLED
         # integrate one control interval
         for sub in range(n_sub):
             if mode == MODE_FAST:

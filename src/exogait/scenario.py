@@ -15,6 +15,8 @@ A scenario is a small TOML file (see ``exogait/scenarios/*.toml``)::
     delays = false            # true: Geyer-Herr delays (20/10/5 ms); or [ankle, knee, hip] in s
     load_threshold = 0.1      # leg loaded above this fraction of body weight (NOTES 19)
     fall_fraction = 0.85      # fall when COM height < this x initial (NOTES 21)
+    max_step_interval = 2.0   # s; a leg with no heel strike for this long: the gait stalled
+                              # (standing, or hopping on one leg), counted as a fall
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class Scenario:
     load_threshold: float
     fall_fraction: float
     initial_load: float
+    max_step_interval: float
     source: str
     raw: dict[str, Any] = field(repr=False)
 
@@ -174,6 +177,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         load_threshold=_num(ctl, "load_threshold", f"{where}: controller", 0.1, lo=0.0),
         fall_fraction=_num(ctl, "fall_fraction", f"{where}: controller", 0.85, lo=0.0, hi=1.0),
         initial_load=_num(d, "initial_load", where, 1.0, lo=0.0, hi=3.0),
+        max_step_interval=_num(ctl, "max_step_interval", f"{where}: controller", 2.0,
+                               positive=True),
         source=where, raw=d,
     )
 

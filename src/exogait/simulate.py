@@ -40,10 +40,12 @@ from exogait.engine import (
     INT_STEP,
     MODE_FAST,
     MODE_PAPER,
+    N_ACC,
     STATUS_DONE,
     STATUS_FELL,
     STATUS_NONFINITE,
     STATUS_SINGULAR,
+    STATUS_STALLED,
     com_state,
     run,
 )
@@ -87,6 +89,7 @@ STOP_REASONS = {
     STATUS_FELL: "fell",
     STATUS_NONFINITE: "non-finite state",
     STATUS_SINGULAR: "singular mass matrix",
+    STATUS_STALLED: "fell",
 }
 
 
@@ -226,11 +229,12 @@ class _Sim:
         self.exo_state = np.array([-1.0, -1.0, 0.0, 0.0])
         self.sens = np.zeros(reflex.N_SENSORS)
         self.ints = np.zeros(4, dtype=np.int64)
-        self.acc = np.zeros(8)
+        self.acc = np.zeros(N_ACC)
         code, nsub = MODES[mode]
         bw = model.total_mass * model.gravity
         self.cfg = np.array([scenario.slope, DT_SIM, nsub, code, scenario.load_threshold,
-                             scenario.fall_fraction, scenario.target_speed, bw])
+                             scenario.fall_fraction, scenario.target_speed, bw,
+                             scenario.max_step_interval])
         self.record = record
         self.rec = np.zeros((n_rows if record else 1, len(column_names())))
         self.ankle_lim = np.radians(np.array(ANKLE_LIMITS_DEG))
@@ -316,6 +320,9 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
         reason += f" ({state_names()[int(sim.ints[INT_BAD_INDEX])]} at t = {t_end:.3f} s)"
     elif status == STATUS_FELL:
         reason += f" (centre of mass below {scenario.fall_fraction:g} of its initial height)"
+    elif status == STATUS_STALLED:
+        reason += (f" (gait stalled: a leg made no heel strike for "
+                   f"{scenario.max_step_interval:g} s)")
     x_end = _final_com_x(sim)
     dist = x_end - sim.acc[ACC_X0]
     mass = model.total_mass
@@ -325,7 +332,7 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
         "scenario_file": scenario.source,
         "mode": mode,
         "simulated_time_s": round(t_end, 6),
-        "fell": status == STATUS_FELL,
+        "fell": status in (STATUS_FELL, STATUS_STALLED),
         "stop_reason": reason,
         "distance_m": dist,
         "mean_speed_m_s": dist / t_end if t_end > 0 else 0.0,

@@ -40,6 +40,23 @@ def friction_force(fn, v, mu_s, mu_d, mu_v, v_t):
 
 
 @njit(cache=True, inline="always")
+def friction_slope(v, mu_s, mu_d, mu_v, v_t):
+    """max(0, d mu / d v) of the friction coefficient of eq. (32): F_f = -F_N mu(v).
+
+    Used as the friction's damping in the linearly implicit step (negative slopes, on the
+    falling branch above v_t, are clipped to zero there).
+    """
+    x = v / v_t
+    d = mu_s - mu_d
+    q = 1.0 + x * x
+    if -1.0 < x < 1.0:
+        g = (mu_d + 2.0 * d / q - 4.0 * d * x * x / (q * q)) / v_t + mu_v
+    else:
+        g = -4.0 * d * abs(x) / (v_t * q * q) + mu_v
+    return g if g > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
 def sphere_ground(cx, cy, radius, slope):
     """Penetration depth and the world contact point of a sphere on the sloped plane."""
     nx = -np.sin(slope)

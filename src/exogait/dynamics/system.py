@@ -10,7 +10,13 @@ cable, leaving ``W.D`` and ``W.rhs = Q - h``. The steppers then:
 * ``semi_implicit_step`` (default mode): symplectic Euler with the linear interaction implicit,
   (D + h (d_int + h k_int) B^T B) v+ = D v + h rhs - h B^T k_int B q,  q+ = q + h v+,
   l_M+ = l_M + h l_M', a+ = a + h a'; B^T B couples q_h and q_e of each side. One linear solve a
-  step; stable for any k_int, d_int >= 0 (NOTES 9).
+  step; stable for any k_int, d_int >= 0 (NOTES 9). The contact forces are made linearly
+  implicit the same way: per sphere in contact, with Jn, Jt the rows mapping q' to the contact
+  point's normal and tangential velocity, A += h^2 k_n Jn^T Jn + h (c_n Jn^T Jn + c_t Jt^T Jt)
+  and b += h (c_n Jn^T Jn + c_t Jt^T Jt) v, where k_n = dF_N/d(delta), c_n = dF_N/d(delta') and
+  c_t = -dF_f/dv (>= 0). The forces themselves stay those at the current state, so the scheme is
+  consistent for any such coefficients; the implicit part removes the step-size limit of stiff
+  friction near zero slip (F_N (mu_d + 2 (mu_s - mu_d)) / v_t).
 * ``rk4_step`` (paper mode, NOTES 22): classical RK4 on everything but the interaction, which is
   applied as an implicit-Euler half step before and after (Strang splitting), because an explicit
   step of the stiff coupling is unstable at 0.5 ms (NOTES 9).
@@ -23,10 +29,16 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from exogait.dynamics.contact import friction_force, normal_force, sphere_ground
+from exogait.dynamics.contact import (
+    friction_force,
+    friction_slope,
+    normal_force,
+    sphere_ground,
+)
 from exogait.dynamics.interaction import cable_geometry, interaction_torque
 from exogait.dynamics.skeleton import (
     add_point_force,
+    add_point_gradient,
     body_point,
     body_point_velocity,
     cholesky_solve,
@@ -57,7 +69,7 @@ Params = namedtuple("Params", [
 Work = namedtuple("Work", [
     "theta", "omega", "origin", "origin_vel", "origin_acc_b", "D", "h", "Q", "rhs", "A", "L",
     "x", "cols", "lmt", "dlmt", "grad", "pts", "mus", "vguess", "grf", "tau_muscle",
-    "tau_limit", "cable_len", "cable_arm", "tau_cable", "tau_int", "dy",
+    "tau_limit", "cable_len", "cable_arm", "tau_cable", "tau_int", "dy", "jc", "cc",
 ])
 
 
@@ -96,7 +108,7 @@ def make_work(model: Model) -> Work:
         L=z((N_DOF, N_DOF)), x=z(N_DOF), cols=z((5, 3)), lmt=z(N_MUS), dlmt=z(N_MUS),
         grad=z((N_MUS, N_DOF)), pts=z((n_pts, 2)), mus=z((N_MUS, N_MUS_OUT)), vguess=z(N_MUS),
         grf=z((4, 6)), tau_muscle=z(N_DOF), tau_limit=z(2), cable_len=z(2), cable_arm=z(2),
-        tau_cable=z(2), tau_int=z(2), dy=z(NY),
+        tau_cable=z(2), tau_int=z(2), dy=z(NY), jc=z((4, 2, N_DOF)), cc=z((4, 3)),
     )
 
 
@@ -171,14 +183,34 @@ def forces(P, W, y, cable_force, slope):
         depth, px, py = sphere_ground(cx, cy, P.sphere_radius[i], slope)
         fn = 0.0
         ff = 0.0
+        W.cc[i, 0] = 0.0
+        W.cc[i, 1] = 0.0
+        W.cc[i, 2] = 0.0
         if depth > 0.0:
             vx, vy = body_point_velocity(s, px, py, W.omega, W.origin, W.origin_vel)
-            fn = normal_force(k, c, depth, -(nx * vx + ny * vy))
-            ff = friction_force(fn, ny * vx - nx * vy, P.contact[2], P.contact[3],
-                                P.contact[4], P.contact[5])
+            rate = -(nx * vx + ny * vy)
+            fn = normal_force(k, c, depth, rate)
+            slip = ny * vx - nx * vy
+            ff = friction_force(fn, slip, P.contact[2], P.contact[3], P.contact[4],
+                                P.contact[5])
             fx = fn * nx + ff * ny
             fy = fn * ny - ff * nx
             add_point_force(s, px, py, fx, fy, P.parent, P.coord, W.origin, Q)
+            if fn > 0.0:
+                # local stiffness/damping for the linearly implicit step: normal stiffness
+                # dF_N/d(delta), normal damping dF_N/d(delta'), friction damping -dF_f/dv
+                sq = np.sqrt(depth)
+                W.cc[i, 0] = 1.5 * k * sq * (1.0 + 1.5 * c * rate)
+                W.cc[i, 1] = 1.5 * c * k * depth * sq
+                W.cc[i, 2] = fn * friction_slope(slip, P.contact[2], P.contact[3],
+                                                 P.contact[4], P.contact[5])
+                for j in range(N_DOF):
+                    W.jc[i, 0, j] = 0.0
+                    W.jc[i, 1, j] = 0.0
+                add_point_gradient(s, px, py, nx, ny, 1.0, P.parent, P.coord, W.origin,
+                                   W.jc[i, 0])
+                add_point_gradient(s, px, py, ny, -nx, 1.0, P.parent, P.coord, W.origin,
+                                   W.jc[i, 1])
         else:
             fx = 0.0
             fy = 0.0
@@ -250,6 +282,29 @@ def semi_implicit_step(P, W, y, h):
         f = h * P.k_int * (y[IQ + e] - y[IQ + i])
         W.Q[e] -= f
         W.Q[i] += f
+    # contact, linearly implicit: A += h^2 k_n Jn^T Jn + h (c_n Jn^T Jn + c_t Jt^T Jt),
+    # b += h (c_n Jn^T Jn + c_t Jt^T Jt) v (the forces at v themselves are in rhs)
+    for sph in range(4):
+        kn = W.cc[sph, 0]
+        cn = W.cc[sph, 1]
+        ct = W.cc[sph, 2]
+        if kn == 0.0 and cn == 0.0 and ct == 0.0:
+            continue
+        an = h * h * kn + h * cn
+        at = h * ct
+        jn = W.jc[sph, 0]
+        jt = W.jc[sph, 1]
+        vn = 0.0
+        vt = 0.0
+        for j in range(N_DOF):
+            vn += jn[j] * y[IV + j]
+            vt += jt[j] * y[IV + j]
+        for a in range(N_DOF):
+            if jn[a] == 0.0 and jt[a] == 0.0:
+                continue
+            W.Q[a] += h * (cn * jn[a] * vn + ct * jt[a] * vt)
+            for b in range(N_DOF):
+                A[a, b] += an * jn[a] * jn[b] + at * jt[a] * jt[b]
     if not cholesky_solve(A, W.Q, W.x, W.L):
         return False
     for j in range(N_DOF):

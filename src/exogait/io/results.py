@@ -31,6 +31,8 @@ def check_output_dir(out: str | Path) -> Path:
     probe = parent
     while not probe.exists():
         probe = probe.parent
+    if not probe.is_dir():
+        raise ExogaitError(f"{p}: cannot create output directory ({probe} is not a directory)")
     if not os.access(probe, os.W_OK):
         raise ExogaitError(f"{p}: output directory is not writable")
     if p.exists() and not os.access(p, os.W_OK):
@@ -66,8 +68,11 @@ def write_results(out: str | Path, result: SimResult, *, scenario_text: str,
     ``model.toml`` into ``out`` (created or replaced as a whole)."""
     target = check_output_dir(out)
     parent = target.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+    except OSError as e:
+        raise ExogaitError(f"{target}: cannot create output directory ({e.strerror})") from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; a results dir is not

@@ -747,23 +747,36 @@ def curve_value(ctrl: np.ndarray, x: float) -> float:
 # Tabulated curves: piecewise quintic Hermite polynomials in x (fast evaluation)
 # --------------------------------------------------------------------------------------------
 
-# Layout of a curve table (one C-contiguous float64 1-D array; see tabulate()).
+# Layout of a curve table (see tabulate): header, records of 4, coefficient rows of 6.
 _TAB_HEADER = 8
-_TAB_SEG = 4
+_TAB_REC = 4
 _TAB_COEF = 6
 
-#: Default number of equal cells per Bezier segment used by :func:`tabulate`. With 32
-#: cells the tables of the default curves and of random valid parameter sets reproduce
-#: the Bezier curves to about 1e-15 in value and better than 1e-13 in slope (see tabulate).
-DEFAULT_CELLS_PER_SEGMENT = 32
+#: Default build tolerance of :func:`tabulate` (absolute, on value and on slope).
+TABLE_TOLERANCE = 1e-13
+
+# Positions (in the cell's local variable s) where tabulate checks the interpolation error:
+# the value error of a quintic Hermite cell peaks at s = 1/2, the slope error near
+# s = (1 +- 1/sqrt(5)) / 2; the outer points guard against unresolved features near edges.
+_CHECK_S = np.array([0.07, 0.2764, 0.5, 0.7236, 0.93], dtype=np.longdouble)
+_BIN_CHOICES = (1, 2, 4, 8, 16, 32, 64, 128)
+_MAX_CELLS_PER_BIN = 1024
 
 
-def _bezier_ld(ctrl: np.ndarray, seg: int, axis: int) -> np.ndarray:
-    """Power-basis coefficients a0..a5 (a0 = p0) of one coordinate, in extended precision."""
-    p = ctrl[seg, axis, :].astype(np.longdouble)
+@njit(cache=True)
+def _solve_u_many(ctrl, seg, xs):
+    """Bezier parameters of segment ``seg`` at the points ``xs`` (double precision)."""
+    u = np.empty(xs.size)
+    for i in range(xs.size):
+        u[i] = _solve_u(ctrl, seg, xs[i])[0]
+    return u
+
+
+def _bezier_rel_ld(p: np.ndarray) -> np.ndarray:
+    """Power-basis coefficients a0..a5 of p(u) - p0 for Bezier coordinates ``p`` (a0 = 0)."""
     d = p - p[0]
     a = np.empty(6, dtype=np.longdouble)
-    a[0] = p[0]
+    a[0] = 0
     a[1] = 5 * d[1]
     a[2] = 10 * (d[2] - 2 * d[1])
     a[3] = 10 * (d[3] - 3 * d[2] + 3 * d[1])
@@ -772,183 +785,347 @@ def _bezier_ld(ctrl: np.ndarray, seg: int, axis: int) -> np.ndarray:
     return a
 
 
-def _poly_ld(a: np.ndarray, u: np.ndarray, skip_a0: bool = False) -> tuple:
-    """p(u) - (a0 if skip_a0), p'(u), p''(u) of a quintic in power basis (Horner)."""
+def _poly_ld(a: np.ndarray, u: np.ndarray) -> tuple:
+    """p(u), p'(u) and p''(u) of a quintic in power basis (Horner), arrays of u."""
     p = np.full(u.shape, a[5], dtype=np.longdouble)
     d1 = np.zeros(u.shape, dtype=np.longdouble)
     d2 = np.zeros(u.shape, dtype=np.longdouble)
     for k in range(4, -1, -1):
         d2 = d2 * u + 2 * d1
         d1 = d1 * u + p
-        p = p * u + (0 if (k == 0 and skip_a0) else a[k])
+        p = p * u + a[k]
     return p, d1, d2
 
 
-def _segment_edge_derivatives(
-    ctrl: np.ndarray, seg: int, x_edges: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact y, dy/dx and d2y/dx2 of Bezier segment ``seg`` at the given x (extended precision).
+class _SegmentLD:
+    """Exact evaluation of one Bezier segment as a function of x, in extended precision.
 
-    ``x_edges`` (longdouble) must be increasing, start at the segment's first x and end at
-    its last x; the end points get u = 0 and u = 1 exactly. Interior u start from the numba
-    solver and are polished by Newton steps in extended precision.
+    Points are given by their offsets from both segment ends, ``rel0 = x - x0`` and
+    ``rel1 = x - x1``, and values are returned relative to the nearer end's y: the
+    polynomials are expanded about that end (the curve reversed, v = 1 - u, for the right
+    half). Rounding errors then scale with the distance from the end, which keeps the data
+    consistent to ~1e-19 times that distance in the fine cells near the ends; absolute
+    positions and values would carry ~1e-19 noise, which the slope of a Hermite cell of
+    width h amplifies by 1/h.
     """
-    ax = _bezier_ld(ctrl, seg, 0)
-    ay = _bezier_ld(ctrl, seg, 1)
-    n = x_edges.size
-    u = np.empty(n, dtype=np.longdouble)
-    u[0] = 0
-    u[-1] = 1
-    for i in range(1, n - 1):
-        u[i] = _solve_u(ctrl, seg, float(x_edges[i]))[0]
-    xr = x_edges[1:-1] - ax[0]
-    ui = u[1:-1]
-    for _ in range(4):
-        f, fu, _ = _poly_ld(ax, ui, skip_a0=True)
-        ui = np.clip(ui - (f - xr) / fu, 0, 1)
-    u[1:-1] = ui
-    _, xu, xuu = _poly_ld(ax, u)
-    y, yu, yuu = _poly_ld(ay, u)
-    return y, yu / xu, (yuu * xu - yu * xuu) / xu**3
+
+    def __init__(self, ctrl: np.ndarray, seg: int):
+        p = ctrl[seg].astype(np.longdouble)
+        self.ctrl = ctrl
+        self.seg = seg
+        self.x0, self.x1 = p[0, 0], p[0, 5]
+        self.y_ref = np.array([p[1, 0], p[1, 5]])
+        self.fwd = (_bezier_rel_ld(p[0]), _bezier_rel_ld(p[1]))
+        self.bwd = (_bezier_rel_ld(p[0, ::-1]), _bezier_rel_ld(p[1, ::-1]))
+
+    @staticmethod
+    def _derivs(coeffs, u):
+        _, xu, xuu = _poly_ld(coeffs[0], u)
+        y, yu, yuu = _poly_ld(coeffs[1], u)
+        return y, yu / xu, (yuu * xu - yu * xuu) / xu**3
+
+    def at_end(self, side: int) -> tuple:
+        """Node data (side, y - y_side, y', y'') at the segment's start (0) or end (1)."""
+        zero = np.zeros(1, dtype=np.longdouble)
+        y, d, s = self._derivs(self.bwd if side else self.fwd, zero)
+        return side, y[0], d[0], s[0]
+
+    def at(self, rel0: np.ndarray, rel1: np.ndarray) -> tuple:
+        """Node data at points given by rel0 = x - x0 and rel1 = x - x1 (longdouble arrays).
+
+        Returns side (0: start, 1: end; the nearer end), y - y_side, y' and y''.
+        """
+        u0 = _solve_u_many(self.ctrl, self.seg, (self.x0 + rel0).astype(np.float64))
+        side = (rel0 > -rel1).astype(np.int64)
+        out = [np.empty(rel0.shape, dtype=np.longdouble) for _ in range(3)]
+        for sd, coeffs, target, guess in (
+            (0, self.fwd, rel0, u0),
+            (1, self.bwd, rel1, 1.0 - u0),
+        ):
+            sel = side == sd
+            if not sel.any():
+                continue
+            u = guess[sel].astype(np.longdouble)
+            xr = target[sel]
+            for _ in range(4):
+                f, fu, _ = _poly_ld(coeffs[0], u)
+                u = np.clip(u - (f - xr) / fu, 0, 1)
+            for o, v in zip(out, self._derivs(coeffs, u), strict=True):
+                o[sel] = v
+        return side, *out
+
+    def ydiff(self, side_a, y_a, side_b, y_b):
+        """y_b - y_a for node values given relative to the ends' y."""
+        return (y_b - y_a) + (side_b - side_a) * (self.y_ref[1] - self.y_ref[0])
 
 
-def _hermite_coeffs(y0, d0, s0, y1, d1, s1, h) -> np.ndarray:
-    """Quintic Hermite on [0, 1] in s = t / h matching value, slope, curvature at both ends.
+def _fit_bin(
+    exact: _SegmentLD, xa: float, xb: float, n: int, ends: tuple, tol: float | None
+) -> tuple[np.ndarray | None, float]:
+    """``n`` equal quintic Hermite cells on the bin ``[xa, xb]`` of one segment.
 
-    Arguments are value, x-slope and x-curvature at the cell's two ends and the cell width
-    (arrays, extended precision). Returns power-basis coefficients c0..c5 of p(s), shape
-    ``(n_cells, 6)``.
+    ``ends`` holds node data (see :meth:`_SegmentLD.at_end`) to use at xa and at xb instead
+    of evaluating there (None: evaluate); used to share the data at segment joints. With
+    ``tol`` given, the interpolation error (value and slope, of the double-rounded
+    coefficients) is checked at the points ``_CHECK_S`` of every cell and ``None`` is
+    returned where it exceeds tol.
+
+    Returns the coefficients (float64, shape ``(n, 6)``, see :func:`tabulate`) or None, and
+    inv_h, the evaluation's inverse cell width.
     """
-    v0 = d0 * h
-    v1 = d1 * h
-    w0 = s0 * h * h
-    w1 = s1 * h * h
-    delta = y1 - y0 - v0 - 0.5 * w0
+    inv_h = n / (xb - xa)
+    # Cell i spans [xa + i h, xa + (i + 1) h], h = 1 / inv_h exactly as the evaluation maps
+    # x to s; only the last cell ends at xb exactly, a width r h with r = 1 to rounding, and
+    # its polynomial is expressed in the same s (s in [0, r]). (Data positions off by a
+    # rounding error of the bin width L, ~1e-16 L, would give slope errors ~1e-16 L y' / h.)
+    h = 1 / np.longdouble(inv_h)
+    steps = np.arange(n + 1, dtype=np.longdouble) * h
+    rel0 = (np.longdouble(xa) - exact.x0) + steps
+    rel1 = (np.longdouble(xa) - exact.x1) + steps
+    rel0[-1] = np.longdouble(xb) - exact.x0
+    rel1[-1] = np.longdouble(xb) - exact.x1
+    widths = np.full(n, h, dtype=np.longdouble)
+    rel = rel0 if abs(rel0[-2]) < abs(rel1[-2]) else rel1
+    widths[-1] = rel[-1] - rel[-2]
+    ratio = widths / h
+    side, y, d, s = exact.at(rel0, rel1)
+    for j, end in ((0, ends[0]), (-1, ends[1])):
+        if end is not None:
+            side[j], y[j], d[j], s[j] = end
+
+    # Quintic Hermite per cell in s' = (x - x_cell) / width, then s = r s'.
+    v0 = d[:-1] * widths
+    v1 = d[1:] * widths
+    w0 = s[:-1] * widths**2
+    w1 = s[1:] * widths**2
+    delta = exact.ydiff(side[:-1], y[:-1], side[1:], y[1:]) - v0 - 0.5 * w0
     delta1 = v1 - v0 - w0
     delta2 = w1 - w0
-    c = np.empty((y0.size, 6), dtype=np.longdouble)
-    c[:, 0] = y0
-    c[:, 1] = v0
-    c[:, 2] = 0.5 * w0
-    c[:, 3] = 10 * delta - 4 * delta1 + 0.5 * delta2
-    c[:, 4] = -15 * delta + 7 * delta1 - delta2
-    c[:, 5] = 6 * delta - 3 * delta1 + 0.5 * delta2
-    return c
+    coef = np.empty((n, 6), dtype=np.longdouble)
+    coef[:, 0] = exact.y_ref[side[:-1]] + y[:-1]
+    coef[:, 1] = v0
+    coef[:, 2] = 0.5 * w0
+    coef[:, 3] = 10 * delta - 4 * delta1 + 0.5 * delta2
+    coef[:, 4] = -15 * delta + 7 * delta1 - delta2
+    coef[:, 5] = 6 * delta - 3 * delta1 + 0.5 * delta2
+    coef[-1] /= ratio[-1] ** np.arange(6)
+    coef = coef.astype(np.float64)
+    if tol is None:
+        return coef, inv_h
+
+    cell = np.repeat(np.arange(n), _CHECK_S.size)
+    t = ratio[cell] * np.tile(_CHECK_S, n)
+    side_c, y_c, d_c, _ = exact.at(rel0[cell] + t * h, rel1[cell] + t * h)
+    dy_c = exact.ydiff(side[cell], y[cell], side_c, y_c)
+    c = coef[cell].astype(np.longdouble)
+    q = c[:, 5]
+    dq = np.zeros_like(q)
+    for k in range(4, 0, -1):
+        dq = dq * t + q
+        q = q * t + c[:, k]
+    dq = dq * t + q
+    q = q * t
+    err = max(np.abs(q - dy_c).max(), np.abs(dq / h - d_c).max())
+    return (coef if err <= tol else None), inv_h
 
 
-def tabulate(ctrl: np.ndarray, cells_per_segment: int = DEFAULT_CELLS_PER_SEGMENT) -> np.ndarray:
+def _fit_bin_adaptive(exact, xa, xb, ends, tol):
+    """Fewest equal cells on ``[xa, xb]`` meeting ``tol`` (doubling, then bisection).
+
+    Returns (coefficients, inv_h), or None beyond ``_MAX_CELLS_PER_BIN`` cells.
+    """
+    n_fail, n = 0, 1
+    while True:
+        coef, inv_h = _fit_bin(exact, xa, xb, n, ends, tol)
+        if coef is not None:
+            break
+        n_fail, n = n, 2 * n
+        if n > _MAX_CELLS_PER_BIN:
+            return None
+    best = (coef, inv_h)
+    while n - n_fail > 1:
+        mid = (n + n_fail) // 2
+        coef, inv_h = _fit_bin(exact, xa, xb, mid, ends, tol)
+        if coef is not None:
+            n, best = mid, (coef, inv_h)
+        else:
+            n_fail = mid
+    return best
+
+
+def _fit_segment(exact, ends, tol, cells_per_segment):
+    """Bins of one segment, a list of (x_bin_start, inv_h, coefficients), and inv_H.
+
+    With ``cells_per_segment`` given: one bin of that many cells. Otherwise every bin count
+    in ``_BIN_CHOICES`` is tried, each bin refined to ``tol``, and the smallest table kept.
+    """
+    x0, x1 = float(exact.x0), float(exact.x1)
+    if cells_per_segment is not None:
+        coef, inv_h = _fit_bin(exact, x0, x1, cells_per_segment, ends, None)
+        return [(x0, inv_h, coef)], 1.0 / (x1 - x0)
+    best, best_size = None, None
+    for nb in _BIN_CHOICES:
+        width = (x1 - x0) / nb
+        xs = [x0 + b * width for b in range(nb)] + [x1]
+        bins = []
+        for b in range(nb):
+            bin_ends = (ends[0] if b == 0 else None, ends[1] if b == nb - 1 else None)
+            fit = _fit_bin_adaptive(exact, xs[b], xs[b + 1], bin_ends, tol)
+            if fit is None:
+                break
+            bins.append((xs[b], fit[1], fit[0]))
+        else:
+            size = sum(_TAB_REC + coef.size for _, _, coef in bins)
+            if best_size is None or size < best_size:
+                best, best_size = (bins, nb / (x1 - x0)), size
+    if best is None:
+        raise RuntimeError(
+            f"tabulate: tolerance {tol!r} not reached on [{x0!r}, {x1!r}] "
+            f"({_BIN_CHOICES[-1]} bins of up to {_MAX_CELLS_PER_BIN} cells)"
+        )
+    return best
+
+
+def tabulate(
+    ctrl: np.ndarray, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
+) -> np.ndarray:
     """Tabulate a Bezier-spline curve as a C2 piecewise quintic polynomial in x.
 
-    Each Bezier segment ``k``, with x-range ``[x0_k, x1_k]``, is split into
-    ``cells_per_segment`` equal cells of width ``h_k``. At every cell edge the exact value,
+    Each Bezier segment ``k``, with x-range ``[x0_k, x1_k]``, is split into ``nb_k`` equal
+    bins and each bin ``b`` into ``n_kb`` equal cells. At every cell edge the exact value,
     slope ``y' = y_u / x_u`` and curvature ``y'' = (y_uu x_u - y_u x_uu) / x_u^3`` of the
     Bezier curve are computed (u solved to extended precision), and each cell holds the
     quintic Hermite interpolant of these six numbers. Every cell lies inside one segment,
-    where the curve is analytic, so the interpolation error is O(h^6) (slope O(h^5)); the
-    table is C2 everywhere: across cell edges by construction, across segment joints because
-    both sides use the same joint data (the Bezier spline itself is C2 there; the left and
-    right Bezier values, which agree to rounding error, are averaged), and at the ends, where
+    where the curve is analytic, so the error is O(h^6) in value and O(h^5) in slope. The
+    table is C2 everywhere: across cell and bin edges by construction, across segment joints
+    because both sides use the same joint data (the Bezier spline is C2 there; the left and
+    right Bezier evaluations, equal to rounding error, are averaged), and at the ends, where
     the spline's curvature vanishes, into the linear extrapolation.
 
-    With the default 32 cells per segment the maximum deviation from
-    :func:`curve_value_slope` (20000 points per curve, default H0914M curves) is about
-    5e-16 in value and 6e-14 in slope (dominated by the tendon curve, slope up to 28);
-    16 cells give about 2e-13 / 2e-11, 64 cells reach round-off.
+    Cell sizes must adapt: a corner with small curviness bends within a small fraction of
+    its segment (near its ends, where x'(u) is small), so equal cells per segment would need
+    thousands of cells for 1e-12. The two-level grid (bins, each with its own cell count)
+    keeps the lookup O(1). Each bin gets the fewest cells for which the error of value and
+    slope at 5 points per cell is <= ``tol``, and each segment the bin count in
+    1, 2, 4, ..., 128 giving the smallest table.
 
     Parameters
     ----------
     ctrl : numpy.ndarray
         Control points, shape ``(n_segments, 2, 6)``, as built by this module.
-    cells_per_segment : int
-        Number of equal cells per Bezier segment (>= 1).
+    tol : float
+        Build tolerance, absolute, on value and slope.
+    cells_per_segment : int, optional
+        Instead of ``tol``: one bin per segment with this many equal cells (no error check).
 
     Returns
     -------
     numpy.ndarray
-        C-contiguous float64 1-D table, evaluated by :func:`table_value` and
-        :func:`table_value_slope`. Layout (``n = n_segments``, ``m = cells_per_segment``)::
+        C-contiguous float64 1-D table for :func:`table_value` and
+        :func:`table_value_slope`. Layout (``n`` segments, integers stored as floats)::
 
-            [0]   n (as float)
-            [1:4] x_first, y_first, slope_first   left linear extrapolation x <= x_first
-            [4:7] x_last,  y_last,  slope_last    right linear extrapolation x >= x_last
-            [7]   m (as float)
-            [8 + 4 k : 12 + 4 k], k = 0..n-1      segment record:
-                  x0_k, inv_h_k = m / (x1_k - x0_k), first_k, m - 1
-                  (first_k: index in the table of cell 0's first coefficient)
-            [first_k + 6 i : first_k + 6 i + 6]  cell i of segment k: c0..c5 with
-                  y(x) = c0 + c1 s + ... + c5 s^5,  s = (x - x0_k) inv_h_k - i  in [0, 1]
-                  (normalised local variable; dy/dx = inv_h_k dy/ds)
+            [0]    n
+            [1:4]  x_first, y_first, slope_first   line used for x <= x_first
+            [4:7]  x_last, y_last, slope_last      line used for x >= x_last
+            [7]    total number of cells
+            [8 + 4 k : 12 + 4 k]  segment record k = 0..n-1:
+                   x0_k, inv_H_k = nb_k / (x1_k - x0_k), index of its first bin record,
+                   nb_k - 1
+            bin records, 4 each, segment by segment:
+                   xb, inv_h = n_kb / (bin width), index of its first coefficient,
+                   n_kb - 1
+            coefficient rows, 6 each, bin by bin: cell i of a bin holds c0..c5 with
+                   y = c0 + c1 s + ... + c5 s^5,  s = (x - xb) inv_h - i in [0, 1]
+                   (normalised local variable; dy/dx = inv_h dy/ds)
 
-        Total length ``8 + 4 n + 6 n m``. The extrapolation lines are those of
-        :func:`curve_value` (end points and control-point end slopes, bit for bit).
+        The extrapolation lines are those of :func:`curve_value` (end points and
+        control-point end slopes, bit for bit).
 
     Raises
     ------
     ValueError
-        On a malformed ``ctrl`` or ``cells_per_segment < 1``.
+        On a malformed ``ctrl``, ``tol <= 0`` or ``cells_per_segment < 1``.
+    RuntimeError
+        If ``tol`` cannot be met (it is below the round-off of the evaluation).
     """
     ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
     if ctrl.ndim != 3 or ctrl.shape[1:] != (2, 6) or ctrl.shape[0] < 1:
         raise ValueError(f"ctrl must have shape (n_segments, 2, 6), got {ctrl.shape}")
-    m = int(cells_per_segment)
-    if m != cells_per_segment or m < 1:
-        raise ValueError(f"cells_per_segment must be an integer >= 1, got {cells_per_segment!r}")
+    if cells_per_segment is not None:
+        m = int(cells_per_segment)
+        if m != cells_per_segment or m < 1:
+            raise ValueError(
+                f"cells_per_segment must be an integer >= 1, got {cells_per_segment!r}"
+            )
+        cells_per_segment = m
+    elif not tol > 0.0:
+        raise ValueError(f"tol must be > 0, got {tol!r}")
     n = ctrl.shape[0]
-    if not np.all(ctrl[:, 0, 5] > ctrl[:, 0, 0]) or not np.all(ctrl[1:, 0, 0] >= ctrl[:-1, 0, 5]):
-        raise ValueError("segments must have increasing, non-overlapping x-ranges")
+    if not (np.all(ctrl[:, 0, 5] > ctrl[:, 0, 0]) and np.all(ctrl[1:, 0, 0] == ctrl[:-1, 0, 5])):
+        raise ValueError("segments must have increasing, contiguous x-ranges")
 
-    first = _TAB_HEADER + _TAB_SEG * n
-    tab = np.empty(first + _TAB_COEF * n * m, dtype=np.float64)
+    exact = [_SegmentLD(ctrl, k) for k in range(n)]
     xa = ctrl[0, 0, 0]
     xb = ctrl[n - 1, 0, 5]
-    tab[0] = n
-    tab[1] = xa
-    tab[2] = ctrl[0, 1, 0]
-    tab[3] = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
-    tab[4] = xb
-    tab[5] = ctrl[n - 1, 1, 5]
-    tab[6] = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
-    tab[7] = m
+    slope_first = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
+    slope_last = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
 
-    edges = []
-    for k in range(n):
-        x0 = ctrl[k, 0, 0]
-        inv_h = m / (ctrl[k, 0, 5] - x0)
-        h = 1 / np.longdouble(inv_h)
-        xe = np.longdouble(x0) + np.arange(m + 1, dtype=np.longdouble) * h
-        xe[-1] = ctrl[k, 0, 5]
-        edges.append([h, *_segment_edge_derivatives(ctrl, k, xe)])
-        r = _TAB_HEADER + _TAB_SEG * k
-        tab[r : r + 4] = (x0, inv_h, first + _TAB_COEF * m * k, m - 1)
-    # Shared data at segment joints: average the two one-sided Bezier evaluations.
+    # Node data at the segment ends, shared by the two segments meeting there: the one-sided
+    # slopes and curvatures (equal to rounding error) are averaged; at the curve's ends the
+    # slopes are those of the linear extrapolation (equal to rounding error).
+    starts = [e.at_end(0) for e in exact]
+    ends = [e.at_end(1) for e in exact]
     for k in range(n - 1):
-        left, right = edges[k], edges[k + 1]
-        for j in (1, 2, 3):
-            mean = 0.5 * (left[j][-1] + right[j][0])
-            left[j][-1] = mean
-            right[j][0] = mean
-    for k, (h, y, d, s) in enumerate(edges):
-        c = _hermite_coeffs(y[:-1], d[:-1], s[:-1], y[1:], d[1:], s[1:], h)
-        start = first + _TAB_COEF * m * k
-        tab[start : start + _TAB_COEF * m] = c.astype(np.float64).ravel()
+        d = 0.5 * (ends[k][2] + starts[k + 1][2])
+        c = 0.5 * (ends[k][3] + starts[k + 1][3])
+        ends[k] = (1, ends[k][1], d, c)
+        starts[k + 1] = (0, starts[k + 1][1], d, c)
+    starts[0] = (0, starts[0][1], np.longdouble(slope_first), starts[0][3])
+    ends[n - 1] = (1, ends[n - 1][1], np.longdouble(slope_last), ends[n - 1][3])
+
+    segments = [
+        _fit_segment(exact[k], (starts[k], ends[k]), tol, cells_per_segment) for k in range(n)
+    ]
+
+    n_bins = sum(len(bins) for bins, _ in segments)
+    n_cells = sum(coef.shape[0] for bins, _ in segments for _, _, coef in bins)
+    bin_start = _TAB_HEADER + _TAB_REC * n
+    coef_start = bin_start + _TAB_REC * n_bins
+    tab = np.empty(coef_start + _TAB_COEF * n_cells, dtype=np.float64)
+    tab[:_TAB_HEADER] = (n, xa, ctrl[0, 1, 0], slope_first, xb, ctrl[n - 1, 1, 5], slope_last,
+                         n_cells)
+    rec, row = bin_start, coef_start
+    for k, (bins, inv_bin_width) in enumerate(segments):
+        r = _TAB_HEADER + _TAB_REC * k
+        tab[r : r + _TAB_REC] = (ctrl[k, 0, 0], inv_bin_width, rec, len(bins) - 1)
+        for x_bin, inv_h, coef in bins:
+            tab[rec : rec + _TAB_REC] = (x_bin, inv_h, row, coef.shape[0] - 1)
+            tab[row : row + coef.size] = coef.ravel()
+            rec += _TAB_REC
+            row += coef.size
     return tab
 
 
 @njit(cache=True, inline="always")
 def _table_cell(tab, x):
-    """Coefficient row, local variable s and inverse cell width for x_first < x < x_last."""
+    """Coefficient index, local variable s and inverse cell width, x_first < x < x_last."""
     n = int(tab[0])
     r = _TAB_HEADER
     for j in range(1, n):
-        if x >= tab[_TAB_HEADER + _TAB_SEG * j]:
-            r = _TAB_HEADER + _TAB_SEG * j
-    inv_h = tab[r + 1]
-    u = (x - tab[r]) * inv_h
+        if x >= tab[_TAB_HEADER + _TAB_REC * j]:
+            r = _TAB_HEADER + _TAB_REC * j
+    b = int((x - tab[r]) * tab[r + 1])
+    b_max = int(tab[r + 3])
+    if b > b_max:
+        b = b_max
+    q = int(tab[r + 2]) + _TAB_REC * b
+    inv_h = tab[q + 1]
+    u = (x - tab[q]) * inv_h
     i = int(u)
-    imax = int(tab[r + 3])
-    if i > imax:
-        i = imax
-    return int(tab[r + 2]) + _TAB_COEF * i, u - i, inv_h
+    i_max = int(tab[q + 3])
+    if i > i_max:
+        i = i_max
+    return int(tab[q + 2]) + _TAB_COEF * i, u - i, inv_h
 
 
 @njit(cache=True)
@@ -1012,7 +1189,7 @@ def table_value(tab: np.ndarray, x: float) -> float:
 
 
 def tabulate_curves(
-    cs: CurveSet, cells_per_segment: int = DEFAULT_CELLS_PER_SEGMENT
+    cs: CurveSet, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
 ) -> CurveSet:
     """Tabulate all four curves of a :class:`CurveSet` (see :func:`tabulate`).
 
@@ -1020,8 +1197,10 @@ def tabulate_curves(
     ----------
     cs : CurveSet
         Control-point arrays.
-    cells_per_segment : int
-        Cells per Bezier segment.
+    tol : float
+        Build tolerance (absolute, value and slope).
+    cells_per_segment : int, optional
+        Fixed equal cells per segment instead of ``tol``.
 
     Returns
     -------
@@ -1029,4 +1208,4 @@ def tabulate_curves(
         The same fields, each holding a 1-D table for :func:`table_value` /
         :func:`table_value_slope`.
     """
-    return CurveSet(*(tabulate(ctrl, cells_per_segment) for ctrl in cs))
+    return CurveSet(*(tabulate(ctrl, tol, cells_per_segment) for ctrl in cs))

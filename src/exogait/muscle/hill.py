@@ -60,7 +60,7 @@ def solve_fiber_velocity(act_fl, pas, rhs, beta, curve_fv, fv_max, v_guess):
     lo = (target - act_fl * fv_max) / beta - 1e-12
     hi = target / beta + 1e-12
     v = v_guess
-    if v < lo or v > hi:
+    if not (lo <= v <= hi):  # also replaces a NaN guess
         v = 0.5 * (lo + hi)
     fv = 0.0
     for it in range(NEWTON_MAX_ITER):

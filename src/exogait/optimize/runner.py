@@ -54,6 +54,13 @@ class OptimizeConfig:
     workers: int = 0
     executor: str = "local"
     scheduler: str | None = None
+    #: switch to step 2 only on a particle that reached J1 < 0 without falling (the paper
+    #: switches on J1 < 0 alone; a particle that fell just after psi is a poor start for J2,
+    #: whose fall penalty is flat)
+    switch_requires_no_fall: bool = True
+    #: elitist CMA-ES in step 2 (keeps the best particle in the population), so a rare
+    #: non-falling particle is not lost to the flat fall penalty of J2
+    elitist_step2: bool = True
 
 
 @dataclass
@@ -87,12 +94,13 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int):
+def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int, step: int):
     import cma
 
     lo, hi = space.normalised_bounds(w0)
     opts = {"popsize": cfg.popsize, "seed": seed, "bounds": [lo, hi], "verbose": -9,
-            "maxiter": 10**9, "tolfun": 1e-6, "tolstagnation": 200}
+            "maxiter": 10**9, "tolfun": 1e-6, "tolstagnation": 200,
+            "CMA_elitist": bool(step == 2 and cfg.elitist_step2)}
     return cma.CMAEvolutionStrategy(list(x0), cfg.sigma, opts)
 
 
@@ -105,7 +113,7 @@ class Optimizer:
         self.executor = executor
         self.w0 = np.array(cfg.init_params)
         self.state = RunState(step=cfg.start_step)
-        self.es = _new_es(np.zeros(len(PARAM_NAMES)), cfg, self.w0, cfg.seed)
+        self.es = _new_es(np.zeros(len(PARAM_NAMES)), cfg, self.w0, cfg.seed, cfg.start_step)
 
     # -- persistence -------------------------------------------------------------------------
     def checkpoint(self) -> None:
@@ -182,12 +190,15 @@ class Optimizer:
                "best_distance_m": evals[i].get("distance_m"),
                "best_fell": evals[i].get("fell"), "sigma": float(self.es.sigma),
                "evaluations": st.evaluations}
-        if st.step == 1 and J[i] < 0.0:
-            # step 1 reached: the particle starts step 2 (a new CMA-ES at that point)
+        ok = [k for k in range(len(J)) if J[k] < 0.0
+              and not (self.cfg.switch_requires_no_fall and evals[k].get("fell"))]
+        if st.step == 1 and ok:
+            # step 1 reached: the best such particle starts step 2 (a new CMA-ES there)
+            k = min(ok, key=lambda j: J[j])
             st.step = 2
-            st.step2_start_x = [float(v) for v in xs[i]]
+            st.step2_start_x = [float(v) for v in xs[k]]
             st.best_J = math.inf
-            self.es = _new_es(np.array(xs[i]), self.cfg, self.w0, self.cfg.seed + 1)
+            self.es = _new_es(np.array(xs[k]), self.cfg, self.w0, self.cfg.seed + 1, 2)
         elif st.step == 2:
             stop = {k: v for k, v in self.es.stop().items() if k != "maxiter"}
             if stop:
