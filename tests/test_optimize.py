@@ -40,6 +40,7 @@ def test_objective_terms_closed_form():
     assert ev.J_angle == pytest.approx(0.002)
     assert ev.J_grf == pytest.approx(0.003)
     assert ev.J_effort == pytest.approx(3000.0 / (75.0 * 10.0))
+    assert ev.J_knee == 0.0
     assert ev.J2 == pytest.approx(WEIGHTS["vel"] * 0.01 + WEIGHTS["angle"] * 0.002
                                   + WEIGHTS["grf"] * 0.003 + WEIGHTS["effort"] * 4.0)
     fell = evaluate_summary(dict(summary, fell=True), sums, 0.0, 1.0, 75.0)

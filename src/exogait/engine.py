@@ -65,10 +65,12 @@ STATUS_STALLED = 5
 CFG_SLOPE, CFG_DT, CFG_SUBSTEPS, CFG_MODE, CFG_LOAD_THRESHOLD, CFG_FALL_HEIGHT, CFG_VDES, \
     CFG_BODY_WEIGHT, CFG_MAX_STEP_INTERVAL = range(9)
 N_CFG = 9
-# acc: float64[9] objective sums over control steps, and the gait monitor
+# acc: float64[10] objective sums over control steps, and the gait monitor
 ACC_STEPS, ACC_METABOLIC_J, ACC_VEL_SQ, ACC_ANKLE, ACC_GRF_EXCESS, ACC_X0, ACC_COM_HEIGHT0, \
-    ACC_LAST_STRIKE_R, ACC_LAST_STRIKE_L = range(9)
-N_ACC = 9
+    ACC_LAST_STRIKE_R, ACC_LAST_STRIKE_L, ACC_KNEE_LIMIT = range(10)
+N_ACC = 10
+#: knee-limit torque below this (N m) is not counted in ACC_KNEE_LIMIT (as SCONE's DofMeasure)
+KNEE_LIMIT_FREE_NM = 5.0
 # ints: int64[4]
 INT_HEAD, INT_STEP, INT_ROW, INT_BAD_INDEX = range(4)
 # exo_cfg: float64[5]: mode, peak force (N), onset (% cycle), duration (% cycle), stride time (s)
@@ -291,6 +293,9 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
                 acc[ACC_ANKLE] += qa - ankle_lim[1]
             if qa < ankle_lim[0]:
                 acc[ACC_ANKLE] += ankle_lim[0] - qa
+            tl = abs(W.tau_limit[side])
+            if tl > KNEE_LIMIT_FREE_NM:
+                acc[ACC_KNEE_LIMIT] += tl - KNEE_LIMIT_FREE_NM
             fn = W.grf[2 * side, 0] + W.grf[2 * side + 1, 0]
             if fn > grf_max:
                 acc[ACC_GRF_EXCESS] += (fn - grf_max) / cfg[CFG_BODY_WEIGHT]

@@ -49,8 +49,10 @@ simulation of musculotendon dynamics. J Biomech Eng 135(2):021005.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
+from fractions import Fraction
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -744,23 +746,31 @@ def curve_value(ctrl: np.ndarray, x: float) -> float:
 
 
 # --------------------------------------------------------------------------------------------
-# Tabulated curves: piecewise quintic Hermite polynomials in x (fast evaluation)
+# Tabulated curves: piecewise Hermite polynomials in x (fast evaluation)
 # --------------------------------------------------------------------------------------------
 
-# Layout of a curve table (see tabulate): header, records of 4, coefficient rows of 6.
+# Hermite order of a table cell: it matches the derivatives 0.._TAB_ORDER of the curve at
+# both of its edges, a polynomial of degree 2 _TAB_ORDER + 1 with _TAB_NCOEF coefficients.
+_TAB_ORDER = 4
+_TAB_NCOEF = 2 * _TAB_ORDER + 2
+# Layout (see tabulate): header, segment and bin records of 4, coefficient rows.
 _TAB_HEADER = 8
 _TAB_REC = 4
-_TAB_COEF = 6
 
-#: Default build tolerance of :func:`tabulate` (absolute, on value and on slope).
+#: Default build tolerance of :func:`tabulate`: absolute, on value and on slope.
 TABLE_TOLERANCE = 1e-13
 
-# Positions (in the cell's local variable s) where tabulate checks the interpolation error:
-# the value error of a quintic Hermite cell peaks at s = 1/2, the slope error near
-# s = (1 +- 1/sqrt(5)) / 2; the outer points guard against unresolved features near edges.
-_CHECK_S = np.array([0.07, 0.2764, 0.5, 0.7236, 0.93], dtype=np.longdouble)
-_BIN_CHOICES = (1, 2, 4, 8, 16, 32, 64, 128)
-_MAX_CELLS_PER_BIN = 1024
+# Where tabulate checks a cell's error (local variable s in [0, 1]): the value error of a
+# Hermite cell of order q peaks at s = 1/2, the slope error at s = (1 +- 1/sqrt(2q+1))/2;
+# the other points guard against features the cell does not resolve.
+_CHECK_S = np.array(
+    [0.05, 0.15, 0.5 - 0.5 / math.sqrt(2 * _TAB_ORDER + 1), 0.5,
+     0.5 + 0.5 / math.sqrt(2 * _TAB_ORDER + 1), 0.85, 0.95],
+    dtype=np.longdouble,
+)
+# Most bins per segment and cells per bin tried by tabulate.
+_MAX_BINS = 1024
+_MAX_CELLS_PER_BIN = 4096
 
 
 @njit(cache=True)
@@ -785,28 +795,61 @@ def _bezier_rel_ld(p: np.ndarray) -> np.ndarray:
     return a
 
 
-def _poly_ld(a: np.ndarray, u: np.ndarray) -> tuple:
-    """p(u), p'(u) and p''(u) of a quintic in power basis (Horner), arrays of u."""
-    p = np.full(u.shape, a[5], dtype=np.longdouble)
-    d1 = np.zeros(u.shape, dtype=np.longdouble)
-    d2 = np.zeros(u.shape, dtype=np.longdouble)
-    for k in range(4, -1, -1):
-        d2 = d2 * u + 2 * d1
-        d1 = d1 * u + p
-        p = p * u + a[k]
-    return p, d1, d2
+def _taylor_shift(a: np.ndarray, u: np.ndarray, order: int) -> np.ndarray:
+    """Taylor coefficients 0..order at u (array) of the quintic with power coefficients a."""
+    out = np.zeros((order + 1, u.size), dtype=np.longdouble)
+    for k in range(min(order, 5) + 1):
+        for j in range(5, k - 1, -1):
+            out[k] = out[k] * u + math.comb(j, k) * a[j]
+    return out
+
+
+def _series_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Product of truncated power series (coefficients along axis 0)."""
+    m = a.shape[0]
+    out = np.zeros_like(a)
+    for i in range(m):
+        out[i:] += a[i] * b[: m - i]
+    return out
+
+
+@functools.cache
+def _hermite_inverse(q: int) -> np.ndarray:
+    """Inverse of M[k, j] = C(q + 1 + j, k), k, j = 0..q (exact rationals, in longdouble).
+
+    A cell polynomial p(s) = sum_{k<=q} a_k s^k + sum_{j<=q} d_j s^(q+1+j) has the Taylor
+    coefficients a_k at s = 0; its k-th Taylor coefficient at s = 1 is
+    sum_{i>=k} C(i, k) a_i + sum_j M[k, j] d_j.
+    """
+    m = q + 1
+    rows = [
+        [Fraction(math.comb(q + 1 + j, k)) for j in range(m)]
+        + [Fraction(int(i == k)) for i in range(m)]
+        for k in range(m)
+    ]
+    for c in range(m):
+        piv = next(r for r in range(c, m) if rows[r][c] != 0)
+        rows[c], rows[piv] = rows[piv], rows[c]
+        inv = 1 / rows[c][c]
+        rows[c] = [v * inv for v in rows[c]]
+        for r in range(m):
+            if r != c and rows[r][c] != 0:
+                f = rows[r][c]
+                rows[r] = [v - f * w for v, w in zip(rows[r], rows[c], strict=True)]
+    return np.array(
+        [[np.longdouble(v.numerator) / np.longdouble(v.denominator) for v in row[m:]]
+         for row in rows]
+    )
 
 
 class _SegmentLD:
-    """Exact evaluation of one Bezier segment as a function of x, in extended precision.
+    """Exact Taylor data of one Bezier segment as a function of x, in extended precision.
 
     Points are given by their offsets from both segment ends, ``rel0 = x - x0`` and
-    ``rel1 = x - x1``, and values are returned relative to the nearer end's y: the
-    polynomials are expanded about that end (the curve reversed, v = 1 - u, for the right
-    half). Rounding errors then scale with the distance from the end, which keeps the data
-    consistent to ~1e-19 times that distance in the fine cells near the ends; absolute
-    positions and values would carry ~1e-19 noise, which the slope of a Hermite cell of
-    width h amplifies by 1/h.
+    ``rel1 = x - x1``; values are returned relative to the y of the nearer end, about which
+    the polynomials are expanded (the reversed curve, v = 1 - u, for the right half).
+    Rounding errors then scale with the distance from that end. (Absolute positions and
+    values would carry ~1e-19 noise, which the slope of a cell of width h amplifies by 1/h.)
     """
 
     def __init__(self, ctrl: np.ndarray, seg: int):
@@ -815,206 +858,265 @@ class _SegmentLD:
         self.seg = seg
         self.x0, self.x1 = p[0, 0], p[0, 5]
         self.y_ref = np.array([p[1, 0], p[1, 5]])
-        self.fwd = (_bezier_rel_ld(p[0]), _bezier_rel_ld(p[1]))
-        self.bwd = (_bezier_rel_ld(p[0, ::-1]), _bezier_rel_ld(p[1, ::-1]))
+        self.sides = (
+            (_bezier_rel_ld(p[0]), _bezier_rel_ld(p[1])),
+            (_bezier_rel_ld(p[0, ::-1]), _bezier_rel_ld(p[1, ::-1])),
+        )
 
-    @staticmethod
-    def _derivs(coeffs, u):
-        _, xu, xuu = _poly_ld(coeffs[0], u)
-        y, yu, yuu = _poly_ld(coeffs[1], u)
-        return y, yu / xu, (yuu * xu - yu * xuu) / xu**3
+    def _taylor(self, side: int, u: np.ndarray, order: int) -> np.ndarray:
+        """Taylor coefficients in x, 0..order, at parameters u; [0] is y - y_side."""
+        ax, ay = self.sides[side]
+        xs = _taylor_shift(ax, u, order)
+        ys = _taylor_shift(ay, u, order)
+        # Series reversion of dx = sum_k xs[k] t^k for t(dx), one order per iteration.
+        xi = np.zeros_like(xs)
+        xi[1] = 1
+        t = xi / xs[1]
+        for _ in range(order - 1):
+            acc = np.zeros_like(xs)
+            tk = t
+            for k in range(2, order + 1):
+                tk = _series_mul(tk, t)
+                acc += xs[k] * tk
+            t = (xi - acc) / xs[1]
+        out = np.zeros_like(xs)
+        out[0] = ys[0]
+        tk = np.zeros_like(xs)
+        tk[0] = 1
+        for k in range(1, order + 1):
+            tk = _series_mul(tk, t)
+            out += ys[k] * tk
+        return out
 
-    def at_end(self, side: int) -> tuple:
-        """Node data (side, y - y_side, y', y'') at the segment's start (0) or end (1)."""
-        zero = np.zeros(1, dtype=np.longdouble)
-        y, d, s = self._derivs(self.bwd if side else self.fwd, zero)
-        return side, y[0], d[0], s[0]
+    def at_end(self, side: int, order: int) -> tuple[int, np.ndarray]:
+        """(side, Taylor data) at the segment's start (side 0) or end (side 1)."""
+        return side, self._taylor(side, np.zeros(1, dtype=np.longdouble), order)[:, 0]
 
-    def at(self, rel0: np.ndarray, rel1: np.ndarray) -> tuple:
-        """Node data at points given by rel0 = x - x0 and rel1 = x - x1 (longdouble arrays).
-
-        Returns side (0: start, 1: end; the nearer end), y - y_side, y' and y''.
-        """
+    def at(self, rel0: np.ndarray, rel1: np.ndarray, order: int) -> tuple:
+        """Side (0: start, 1: end; the nearer end) and Taylor data at the given points."""
         u0 = _solve_u_many(self.ctrl, self.seg, (self.x0 + rel0).astype(np.float64))
         side = (rel0 > -rel1).astype(np.int64)
-        out = [np.empty(rel0.shape, dtype=np.longdouble) for _ in range(3)]
-        for sd, coeffs, target, guess in (
-            (0, self.fwd, rel0, u0),
-            (1, self.bwd, rel1, 1.0 - u0),
-        ):
+        out = np.empty((order + 1, rel0.size), dtype=np.longdouble)
+        for sd, target, guess in ((0, rel0, u0), (1, rel1, 1.0 - u0)):
             sel = side == sd
             if not sel.any():
                 continue
+            ax = self.sides[sd][0]
             u = guess[sel].astype(np.longdouble)
             xr = target[sel]
             for _ in range(4):
-                f, fu, _ = _poly_ld(coeffs[0], u)
-                u = np.clip(u - (f - xr) / fu, 0, 1)
-            for o, v in zip(out, self._derivs(coeffs, u), strict=True):
-                o[sel] = v
-        return side, *out
+                f = _taylor_shift(ax, u, 1)
+                u = np.clip(u - (f[0] - xr) / f[1], 0, 1)
+            out[:, sel] = self._taylor(sd, u, order)
+        return side, out
 
     def ydiff(self, side_a, y_a, side_b, y_b):
-        """y_b - y_a for node values given relative to the ends' y."""
+        """y_b - y_a for values given relative to the ends' y."""
         return (y_b - y_a) + (side_b - side_a) * (self.y_ref[1] - self.y_ref[0])
 
 
-def _fit_bin(
-    exact: _SegmentLD, xa: float, xb: float, n: int, ends: tuple, tol: float | None
-) -> tuple[np.ndarray | None, float]:
-    """``n`` equal quintic Hermite cells on the bin ``[xa, xb]`` of one segment.
+def _fit_bins(
+    exact: _SegmentLD,
+    xa: np.ndarray,
+    xb: np.ndarray,
+    counts: np.ndarray,
+    ends: tuple,
+    check: bool,
+) -> tuple[list[np.ndarray], np.ndarray, np.ndarray | None]:
+    """Equal Hermite cells on bins ``[xa[b], xb[b]]`` of one segment, ``counts[b]`` each.
 
-    ``ends`` holds node data (see :meth:`_SegmentLD.at_end`) to use at xa and at xb instead
-    of evaluating there (None: evaluate); used to share the data at segment joints. With
-    ``tol`` given, the interpolation error (value and slope, of the double-rounded
-    coefficients) is checked at the points ``_CHECK_S`` of every cell and ``None`` is
-    returned where it exceeds tol.
+    ``ends`` holds the node data (see :meth:`_SegmentLD.at_end`) to use at the segment's
+    first and last x (None: evaluate there), so that segments share the data at joints.
+    With ``check``, the error (value and slope, of the double-rounded coefficients) is
+    measured at the points ``_CHECK_S`` of every cell.
 
-    Returns the coefficients (float64, shape ``(n, 6)``, see :func:`tabulate`) or None, and
-    inv_h, the evaluation's inverse cell width.
+    Returns the coefficients per bin (float64, shape ``(counts[b], _TAB_NCOEF)``, see
+    :func:`tabulate`), inv_h per bin (the evaluation's inverse cell width) and the maximum
+    error per bin (None without ``check``).
     """
-    inv_h = n / (xb - xa)
-    # Cell i spans [xa + i h, xa + (i + 1) h], h = 1 / inv_h exactly as the evaluation maps
-    # x to s; only the last cell ends at xb exactly, a width r h with r = 1 to rounding, and
-    # its polynomial is expressed in the same s (s in [0, r]). (Data positions off by a
-    # rounding error of the bin width L, ~1e-16 L, would give slope errors ~1e-16 L y' / h.)
-    h = 1 / np.longdouble(inv_h)
-    steps = np.arange(n + 1, dtype=np.longdouble) * h
-    rel0 = (np.longdouble(xa) - exact.x0) + steps
-    rel1 = (np.longdouble(xa) - exact.x1) + steps
-    rel0[-1] = np.longdouble(xb) - exact.x0
-    rel1[-1] = np.longdouble(xb) - exact.x1
-    widths = np.full(n, h, dtype=np.longdouble)
-    rel = rel0 if abs(rel0[-2]) < abs(rel1[-2]) else rel1
-    widths[-1] = rel[-1] - rel[-2]
-    ratio = widths / h
-    side, y, d, s = exact.at(rel0, rel1)
-    for j, end in ((0, ends[0]), (-1, ends[1])):
+    q = _TAB_ORDER
+    ld = np.longdouble
+    nb = counts.size
+    inv_h = counts / (xb - xa)
+    # Cell i of a bin spans [xa + i h, xa + (i + 1) h], h = 1 / inv_h exactly as the
+    # evaluation maps x to s; only the last cell ends at xb exactly, a width r h with r = 1
+    # to rounding, and its polynomial is expressed in the same s (s in [0, r]). (Data
+    # positions off by a rounding error of the bin width L, ~1e-16 L, would give slope
+    # errors ~1e-16 L y' / h.)
+    h = 1 / inv_h.astype(ld)
+    node_start = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
+    node_bin = np.repeat(np.arange(nb), counts + 1)
+    j = np.arange(node_bin.size) - node_start[node_bin]
+    rel0 = (xa.astype(ld) - exact.x0)[node_bin] + j * h[node_bin]
+    rel1 = (xa.astype(ld) - exact.x1)[node_bin] + j * h[node_bin]
+    last = node_start + counts
+    rel0[last] = xb.astype(ld) - exact.x0
+    rel1[last] = xb.astype(ld) - exact.x1
+    side, taylor = exact.at(rel0, rel1, q)
+    for end, nodes in ((ends[0], node_start[xa == exact.x0]), (ends[1], last[xb == exact.x1])):
         if end is not None:
-            side[j], y[j], d[j], s[j] = end
+            side[nodes] = end[0]
+            taylor[:, nodes] = end[1][:, None]
 
-    # Quintic Hermite per cell in s' = (x - x_cell) / width, then s = r s'.
-    v0 = d[:-1] * widths
-    v1 = d[1:] * widths
-    w0 = s[:-1] * widths**2
-    w1 = s[1:] * widths**2
-    delta = exact.ydiff(side[:-1], y[:-1], side[1:], y[1:]) - v0 - 0.5 * w0
-    delta1 = v1 - v0 - w0
-    delta2 = w1 - w0
-    coef = np.empty((n, 6), dtype=np.longdouble)
-    coef[:, 0] = exact.y_ref[side[:-1]] + y[:-1]
-    coef[:, 1] = v0
-    coef[:, 2] = 0.5 * w0
-    coef[:, 3] = 10 * delta - 4 * delta1 + 0.5 * delta2
-    coef[:, 4] = -15 * delta + 7 * delta1 - delta2
-    coef[:, 5] = 6 * delta - 3 * delta1 + 0.5 * delta2
-    coef[-1] /= ratio[-1] ** np.arange(6)
+    cell_start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    cell_bin = np.repeat(np.arange(nb), counts)
+    left = node_start[cell_bin] + np.arange(cell_bin.size) - cell_start[cell_bin]
+    right = left + 1
+    last_cell = cell_start + counts - 1
+    widths = h[cell_bin]
+    near0 = np.abs(rel0[last - 1]) < np.abs(rel1[last - 1])
+    widths[last_cell] = np.where(
+        near0, rel0[last] - rel0[last - 1], rel1[last] - rel1[last - 1]
+    )
+    ratio = widths / h[cell_bin]
+
+    # Per cell, in s' = (x - x_cell) / width: the low coefficients are the left edge's
+    # Taylor data, the high ones match the right edge's (see _hermite_inverse).
+    scale = widths[None, :] ** np.arange(q + 1)[:, None]
+    tl = taylor[:, left] * scale
+    tr = taylor[:, right] * scale
+    rhs = np.empty_like(tl)
+    rhs[0] = exact.ydiff(side[left], taylor[0, left], side[right], taylor[0, right])
+    rhs[0] -= tl[1:].sum(axis=0)
+    for k in range(1, q + 1):
+        rhs[k] = tr[k] - sum(math.comb(i, k) * tl[i] for i in range(k, q + 1))
+    coef = np.empty((cell_bin.size, _TAB_NCOEF), dtype=ld)
+    coef[:, 0] = exact.y_ref[side[left]] + taylor[0, left]
+    coef[:, 1 : q + 1] = tl[1:].T
+    coef[:, q + 1 :] = (_hermite_inverse(q) @ rhs).T
+    coef[last_cell] /= ratio[last_cell, None] ** np.arange(_TAB_NCOEF)  # s = r s'
     coef = coef.astype(np.float64)
-    if tol is None:
-        return coef, inv_h
+    per_bin = np.split(coef, cell_start[1:])
+    if not check:
+        return per_bin, inv_h, None
 
-    cell = np.repeat(np.arange(n), _CHECK_S.size)
-    t = ratio[cell] * np.tile(_CHECK_S, n)
-    side_c, y_c, d_c, _ = exact.at(rel0[cell] + t * h, rel1[cell] + t * h)
-    dy_c = exact.ydiff(side[cell], y[cell], side_c, y_c)
-    c = coef[cell].astype(np.longdouble)
-    q = c[:, 5]
-    dq = np.zeros_like(q)
-    for k in range(4, 0, -1):
-        dq = dq * t + q
-        q = q * t + c[:, k]
-    dq = dq * t + q
-    q = q * t
-    err = max(np.abs(q - dy_c).max(), np.abs(dq / h - d_c).max())
-    return (coef if err <= tol else None), inv_h
+    m = _CHECK_S.size
+    cell = np.repeat(np.arange(cell_bin.size), m)
+    t = ratio[cell] * np.tile(_CHECK_S, cell_bin.size)
+    dx = t * h[cell_bin[cell]]
+    side_c, exact_c = exact.at(rel0[left[cell]] + dx, rel1[left[cell]] + dx, 1)
+    dy_c = exact.ydiff(side[left[cell]], taylor[0, left[cell]], side_c, exact_c[0])
+    c = coef[cell].astype(ld)
+    p = c[:, -1]
+    dp = np.zeros_like(p)
+    for k in range(_TAB_NCOEF - 2, 0, -1):
+        dp = dp * t + p
+        p = p * t + c[:, k]
+    dp = dp * t + p
+    p = p * t
+    err = np.maximum(np.abs(p - dy_c), np.abs(dp * inv_h[cell_bin[cell]] - exact_c[1]))
+    err_bin = np.maximum.reduceat(err, cell_start * m).astype(np.float64)
+    return per_bin, inv_h, err_bin
 
 
-def _fit_bin_adaptive(exact, xa, xb, ends, tol):
-    """Fewest equal cells on ``[xa, xb]`` meeting ``tol`` (doubling, then bisection).
+def _fit_bins_adaptive(exact, xa, xb, counts, ends, tol):
+    """Refine ``counts`` until every bin meets ``tol``; None beyond _MAX_CELLS_PER_BIN.
 
-    Returns (coefficients, inv_h), or None beyond ``_MAX_CELLS_PER_BIN`` cells.
+    A failing bin's count is raised by the error model err ~ n^-(2q+1) of the slope
+    (at least +1, at most x4 per round). Returns (coefficients per bin, inv_h, err).
     """
-    n_fail, n = 0, 1
-    while True:
-        coef, inv_h = _fit_bin(exact, xa, xb, n, ends, tol)
-        if coef is not None:
+    counts = np.array(counts, dtype=np.int64)
+    coefs = [None] * counts.size
+    inv_h = np.empty(counts.size)
+    err = np.empty(counts.size)
+    todo = np.arange(counts.size)
+    while todo.size:
+        c, ih, e = _fit_bins(exact, xa[todo], xb[todo], counts[todo], ends, True)
+        inv_h[todo] = ih
+        err[todo] = e
+        for b, cb in zip(todo, c, strict=True):
+            coefs[b] = cb
+        bad = e > tol
+        todo = todo[bad]
+        if todo.size:
+            grow = (e[bad] / tol) ** (1.0 / (2 * _TAB_ORDER + 1)) * 1.05
+            counts[todo] = np.maximum(counts[todo] + 1, np.ceil(counts[todo] * np.minimum(grow, 4.0)))
+            if counts[todo].max() > _MAX_CELLS_PER_BIN:
+                return None
+    # Shrink bins with error to spare to the count the error model predicts (twice).
+    for _ in range(2):
+        ratio = (np.maximum(err, 1e-300) / tol) ** (1.0 / (2 * _TAB_ORDER + 1)) * 1.02
+        fewer = np.maximum(np.ceil(counts * ratio), 1).astype(np.int64)
+        todo = np.flatnonzero(fewer < counts)
+        if not todo.size:
             break
-        n_fail, n = n, 2 * n
-        if n > _MAX_CELLS_PER_BIN:
-            return None
-    best = (coef, inv_h)
-    while n - n_fail > 1:
-        mid = (n + n_fail) // 2
-        coef, inv_h = _fit_bin(exact, xa, xb, mid, ends, tol)
-        if coef is not None:
-            n, best = mid, (coef, inv_h)
-        else:
-            n_fail = mid
-    return best
+        c, ih, e = _fit_bins(exact, xa[todo], xb[todo], fewer[todo], ends, True)
+        for b, cb, ihb, eb in zip(todo, c, ih, e, strict=True):
+            if eb <= tol:
+                coefs[b], inv_h[b], err[b], counts[b] = cb, ihb, eb, cb.shape[0]
+    return coefs, inv_h, err
 
 
 def _fit_segment(exact, ends, tol, cells_per_segment):
     """Bins of one segment, a list of (x_bin_start, inv_h, coefficients), and inv_H.
 
-    With ``cells_per_segment`` given: one bin of that many cells. Otherwise every bin count
-    in ``_BIN_CHOICES`` is tried, each bin refined to ``tol``, and the smallest table kept.
+    With ``cells_per_segment``: one bin of that many cells. Otherwise bin counts 1, 2, 4,
+    ... (at most _MAX_BINS) are tried, each bin refined to ``tol``, until the table size has
+    grown twice in a row; the smallest table is kept.
     """
     x0, x1 = float(exact.x0), float(exact.x1)
     if cells_per_segment is not None:
-        coef, inv_h = _fit_bin(exact, x0, x1, cells_per_segment, ends, None)
-        return [(x0, inv_h, coef)], 1.0 / (x1 - x0)
-    best, best_size = None, None
-    for nb in _BIN_CHOICES:
-        width = (x1 - x0) / nb
-        xs = [x0 + b * width for b in range(nb)] + [x1]
-        bins = []
-        for b in range(nb):
-            bin_ends = (ends[0] if b == 0 else None, ends[1] if b == nb - 1 else None)
-            fit = _fit_bin_adaptive(exact, xs[b], xs[b + 1], bin_ends, tol)
-            if fit is None:
-                break
-            bins.append((xs[b], fit[1], fit[0]))
+        c, ih, _ = _fit_bins(
+            exact, np.array([x0]), np.array([x1]), np.array([cells_per_segment]), ends, False
+        )
+        return [(x0, ih[0], c[0])], 1.0 / (x1 - x0)
+
+    best, grew, nb, counts = None, 0, 1, np.ones(1, dtype=np.int64)
+    while nb <= _MAX_BINS and grew < 2:
+        xs = x0 + np.arange(nb + 1) * ((x1 - x0) / nb)
+        xs[-1] = x1
+        fit = _fit_bins_adaptive(exact, xs[:-1], xs[1:], counts, ends, tol)
+        if fit is not None:
+            coefs = fit[0]
+            size = sum(_TAB_REC + c.size for c in coefs)
+            if best is None or size < best[0]:
+                best, grew = (size, xs, coefs, fit[1]), 0
+            else:
+                grew += 1
+            # Start the next (halved) bins from half the cells, at least one.
+            counts = np.repeat(np.maximum((np.array([c.shape[0] for c in coefs]) + 1) // 2, 1), 2)
         else:
-            size = sum(_TAB_REC + coef.size for _, _, coef in bins)
-            if best_size is None or size < best_size:
-                best, best_size = (bins, nb / (x1 - x0)), size
+            counts = np.ones(2 * nb, dtype=np.int64)
+        nb *= 2
     if best is None:
         raise RuntimeError(
             f"tabulate: tolerance {tol!r} not reached on [{x0!r}, {x1!r}] "
-            f"({_BIN_CHOICES[-1]} bins of up to {_MAX_CELLS_PER_BIN} cells)"
+            f"({_MAX_BINS} bins of up to {_MAX_CELLS_PER_BIN} cells)"
         )
-    return best
+    _, xs, coefs, inv_h = best
+    return [(xs[b], inv_h[b], coefs[b]) for b in range(len(coefs))], (len(coefs)) / (x1 - x0)
 
 
 def tabulate(
     ctrl: np.ndarray, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
 ) -> np.ndarray:
-    """Tabulate a Bezier-spline curve as a C2 piecewise quintic polynomial in x.
+    """Tabulate a Bezier-spline curve as a C2 piecewise polynomial in x.
 
     Each Bezier segment ``k``, with x-range ``[x0_k, x1_k]``, is split into ``nb_k`` equal
-    bins and each bin ``b`` into ``n_kb`` equal cells. At every cell edge the exact value,
-    slope ``y' = y_u / x_u`` and curvature ``y'' = (y_uu x_u - y_u x_uu) / x_u^3`` of the
-    Bezier curve are computed (u solved to extended precision), and each cell holds the
-    quintic Hermite interpolant of these six numbers. Every cell lies inside one segment,
-    where the curve is analytic, so the error is O(h^6) in value and O(h^5) in slope. The
-    table is C2 everywhere: across cell and bin edges by construction, across segment joints
-    because both sides use the same joint data (the Bezier spline is C2 there; the left and
-    right Bezier evaluations, equal to rounding error, are averaged), and at the ends, where
+    bins and each bin into its own number of equal cells. At every cell edge the exact
+    derivatives 0 to 4 of the Bezier curve with respect to x are computed (u solved to
+    extended precision; series reversion of x(u)), and each cell holds the degree-9
+    Hermite interpolant of these ten numbers. Every cell lies inside one segment, where
+    the curve is analytic, so the error is O(h^10) in value and O(h^9) in slope. The
+    table is C2 everywhere (C4 inside segments): across cell and bin edges by
+    construction; across segment joints, where the Bezier spline is C2, both sides use
+    the same value, slope and curvature (the one-sided Bezier values, equal to rounding
+    error, are averaged) and their own third and fourth derivatives; at the ends, where
     the spline's curvature vanishes, into the linear extrapolation.
 
-    Cell sizes must adapt: a corner with small curviness bends within a small fraction of
-    its segment (near its ends, where x'(u) is small), so equal cells per segment would need
-    thousands of cells for 1e-12. The two-level grid (bins, each with its own cell count)
-    keeps the lookup O(1). Each bin gets the fewest cells for which the error of value and
-    slope at 5 points per cell is <= ``tol``, and each segment the bin count in
-    1, 2, 4, ..., 128 giving the smallest table.
+    Why adaptive, and why degree 9: the corners bend sharply where x'(u) is small, so
+    y(x) has complex singularities close to the real axis. Equal cells per segment of a
+    quintic (order 2) Hermite need ~60000 cells for the four default curves to meet 1e-13
+    in slope. Each bin gets the fewest cells for which the error of value and slope at
+    7 points per cell is <= ``tol``, and each segment the bin count in 1, 2, 4, ..., 64
+    giving the smallest table; the two-level grid keeps the lookup O(1).
 
     Parameters
     ----------
     ctrl : numpy.ndarray
         Control points, shape ``(n_segments, 2, 6)``, as built by this module.
     tol : float
-        Build tolerance, absolute, on value and slope.
+        Build tolerance, absolute, on value and on slope.
     cells_per_segment : int, optional
         Instead of ``tol``: one bin per segment with this many equal cells (no error check).
 
@@ -1022,7 +1124,8 @@ def tabulate(
     -------
     numpy.ndarray
         C-contiguous float64 1-D table for :func:`table_value` and
-        :func:`table_value_slope`. Layout (``n`` segments, integers stored as floats)::
+        :func:`table_value_slope`. Layout (``n`` segments, integers stored as floats,
+        ``C = 10`` coefficients per cell)::
 
             [0]    n
             [1:4]  x_first, y_first, slope_first   line used for x <= x_first
@@ -1032,21 +1135,20 @@ def tabulate(
                    x0_k, inv_H_k = nb_k / (x1_k - x0_k), index of its first bin record,
                    nb_k - 1
             bin records, 4 each, segment by segment:
-                   xb, inv_h = n_kb / (bin width), index of its first coefficient,
-                   n_kb - 1
-            coefficient rows, 6 each, bin by bin: cell i of a bin holds c0..c5 with
-                   y = c0 + c1 s + ... + c5 s^5,  s = (x - xb) inv_h - i in [0, 1]
+                   xb, inv_h = n_b / (bin width), index of its first coefficient, n_b - 1
+            coefficient rows, C each, bin by bin: cell i of a bin holds c0..c9 with
+                   y = c0 + c1 s + ... + c9 s^9,  s = (x - xb) inv_h - i in [0, 1]
                    (normalised local variable; dy/dx = inv_h dy/ds)
 
-        The extrapolation lines are those of :func:`curve_value` (end points and
-        control-point end slopes, bit for bit).
+        The extrapolation lines are those of :func:`curve_value` (end points, and end
+        slopes from the end control points).
 
     Raises
     ------
     ValueError
         On a malformed ``ctrl``, ``tol <= 0`` or ``cells_per_segment < 1``.
     RuntimeError
-        If ``tol`` cannot be met (it is below the round-off of the evaluation).
+        If ``tol`` cannot be met (e.g. below the round-off of the evaluation).
     """
     ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
     if ctrl.ndim != 3 or ctrl.shape[1:] != (2, 6) or ctrl.shape[0] < 1:
@@ -1070,18 +1172,17 @@ def tabulate(
     slope_first = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - xa)
     slope_last = (ctrl[n - 1, 1, 5] - ctrl[n - 1, 1, 4]) / (xb - ctrl[n - 1, 0, 4])
 
-    # Node data at the segment ends, shared by the two segments meeting there: the one-sided
-    # slopes and curvatures (equal to rounding error) are averaged; at the curve's ends the
-    # slopes are those of the linear extrapolation (equal to rounding error).
-    starts = [e.at_end(0) for e in exact]
-    ends = [e.at_end(1) for e in exact]
+    # Node data at the segment ends. Joints: the two segments share value (equal), slope
+    # and curvature (averaged; equal to rounding error); higher derivatives are one-sided.
+    # Curve ends: the slopes of the linear extrapolation (equal to rounding error).
+    starts = [e.at_end(0, _TAB_ORDER) for e in exact]
+    ends = [e.at_end(1, _TAB_ORDER) for e in exact]
     for k in range(n - 1):
-        d = 0.5 * (ends[k][2] + starts[k + 1][2])
-        c = 0.5 * (ends[k][3] + starts[k + 1][3])
-        ends[k] = (1, ends[k][1], d, c)
-        starts[k + 1] = (0, starts[k + 1][1], d, c)
-    starts[0] = (0, starts[0][1], np.longdouble(slope_first), starts[0][3])
-    ends[n - 1] = (1, ends[n - 1][1], np.longdouble(slope_last), ends[n - 1][3])
+        shared = 0.5 * (ends[k][1][1:3] + starts[k + 1][1][1:3])
+        ends[k][1][1:3] = shared
+        starts[k + 1][1][1:3] = shared
+    starts[0][1][1] = slope_first
+    ends[n - 1][1][1] = slope_last
 
     segments = [
         _fit_segment(exact[k], (starts[k], ends[k]), tol, cells_per_segment) for k in range(n)
@@ -1091,9 +1192,10 @@ def tabulate(
     n_cells = sum(coef.shape[0] for bins, _ in segments for _, _, coef in bins)
     bin_start = _TAB_HEADER + _TAB_REC * n
     coef_start = bin_start + _TAB_REC * n_bins
-    tab = np.empty(coef_start + _TAB_COEF * n_cells, dtype=np.float64)
-    tab[:_TAB_HEADER] = (n, xa, ctrl[0, 1, 0], slope_first, xb, ctrl[n - 1, 1, 5], slope_last,
-                         n_cells)
+    tab = np.empty(coef_start + _TAB_NCOEF * n_cells, dtype=np.float64)
+    tab[:_TAB_HEADER] = (
+        n, xa, ctrl[0, 1, 0], slope_first, xb, ctrl[n - 1, 1, 5], slope_last, n_cells
+    )
     rec, row = bin_start, coef_start
     for k, (bins, inv_bin_width) in enumerate(segments):
         r = _TAB_HEADER + _TAB_REC * k
@@ -1125,10 +1227,10 @@ def _table_cell(tab, x):
     i_max = int(tab[q + 3])
     if i > i_max:
         i = i_max
-    return int(tab[q + 2]) + _TAB_COEF * i, u - i, inv_h
+    return int(tab[q + 2]) + _TAB_NCOEF * i, u - i, inv_h
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def table_value_slope(tab: np.ndarray, x: float) -> tuple[float, float]:
     """Value and slope dy/dx of a tabulated curve (see :func:`tabulate`) at ``x``.
 
@@ -1151,17 +1253,15 @@ def table_value_slope(tab: np.ndarray, x: float) -> tuple[float, float]:
     if not x < tab[4]:
         return tab[5] + tab[6] * (x - tab[4]), tab[6]
     row, s, inv_h = _table_cell(tab, x)
-    c5 = tab[row + 5]
-    c4 = tab[row + 4]
-    c3 = tab[row + 3]
-    c2 = tab[row + 2]
-    c1 = tab[row + 1]
-    y = ((((c5 * s + c4) * s + c3) * s + c2) * s + c1) * s + tab[row]
-    dy = (((5.0 * c5 * s + 4.0 * c4) * s + 3.0 * c3) * s + 2.0 * c2) * s + c1
+    y = tab[row + _TAB_NCOEF - 1]
+    dy = 0.0
+    for k in range(_TAB_NCOEF - 2, -1, -1):
+        dy = dy * s + y
+        y = y * s + tab[row + k]
     return y, dy * inv_h
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def table_value(tab: np.ndarray, x: float) -> float:
     """Value of a tabulated curve (see :func:`tabulate`) at ``x``.
 
@@ -1175,17 +1275,17 @@ def table_value(tab: np.ndarray, x: float) -> float:
     Returns
     -------
     float
-        Equal to ``table_value_slope(tab, x)[0]``; linear extrapolation beyond the ends.
+        ``table_value_slope(tab, x)[0]``; linear extrapolation beyond the ends.
     """
     if x <= tab[1]:
         return tab[2] + tab[3] * (x - tab[1])
     if not x < tab[4]:
         return tab[5] + tab[6] * (x - tab[4])
     row, s, _ = _table_cell(tab, x)
-    return (
-        (((tab[row + 5] * s + tab[row + 4]) * s + tab[row + 3]) * s + tab[row + 2]) * s
-        + tab[row + 1]
-    ) * s + tab[row]
+    y = tab[row + _TAB_NCOEF - 1]
+    for k in range(_TAB_NCOEF - 2, -1, -1):
+        y = y * s + tab[row + k]
+    return y
 
 
 def tabulate_curves(

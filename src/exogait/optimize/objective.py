@@ -13,6 +13,13 @@ Step 2 (eq. 35): J2 = w_vel J_vel + w_angle J_angle + w_GRF J_GRF + w_effort J_e
 * J_GRF = (1/T) sum_t (1/(m g)) sum_legs max(F_toe,n + F_heel,n - 1096.4 N, 0) (eq. 38);
 * J_effort = E_met / (m x_COM(T)) (eq. 39): metabolic energy per kg and metre, J/(kg m).
 
+Added to J2 (our decision; weight 0 gives the paper's J2 exactly): w_knee J_knee with
+J_knee = (1/T) sum_t sum_legs max(|tau_knee_limit| - 5 N m, 0), w_knee = 0.1. The paper's J2 has
+no knee term, and with the reference model's soft knee limit (2 N m/deg, NOTES 8) the optimiser
+otherwise finds gaits that hyperextend the knee by 30 deg and more, leaning on the limit spring.
+SCONE's gait measure for this model penalises the knee-limit torque the same way
+(MeasureGait10Grf: threshold 5 N m, absolute penalty).
+
 A simulation that fails (non-finite state or a singular system) gets ``FAIL_PENALTY``.
 """
 
@@ -23,7 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 PSI_M = 10.0
-WEIGHTS = {"vel": 100.0, "angle": 0.1, "grf": 10.0, "effort": 0.1}
+WEIGHTS = {"vel": 100.0, "angle": 0.1, "grf": 10.0, "effort": 0.1, "knee": 0.1}
 FAIL_PENALTY = 1.0e4
 
 
@@ -37,6 +44,7 @@ class Evaluation:
     J_angle: float
     J_grf: float
     J_effort: float
+    J_knee: float
     distance_m: float
     simulated_time_s: float
     fell: bool
@@ -55,7 +63,7 @@ def evaluate_summary(summary: dict[str, Any], sums: dict[str, float], slope: flo
     dist = float(sums["x_com_end_m"] - sums["x_com_start_m"])
     if failed or not math.isfinite(dist):
         return Evaluation(FAIL_PENALTY, FAIL_PENALTY, math.nan, math.nan, math.nan, math.nan,
-                          dist if math.isfinite(dist) else math.nan,
+                          math.nan, dist if math.isfinite(dist) else math.nan,
                           float(summary["simulated_time_s"]), fell, True)
     j1 = PSI_M - math.sqrt(math.tan(slope) ** 2 + 1.0) * dist
     j_vel = sums["vel_sq_sum"] / steps + (1.0 if fell else 0.0)
@@ -64,8 +72,9 @@ def evaluate_summary(summary: dict[str, Any], sums: dict[str, float], slope: flo
     # walking backwards or not at all has no finite cost of transport: cap it
     j_eff = sums["metabolic_energy_J"] / (total_mass * dist) if dist > 0.1 else \
         sums["metabolic_energy_J"] / (total_mass * 0.1)
+    j_knee = sums.get("knee_limit_excess_sum_Nm", 0.0) / steps
     j2 = (WEIGHTS["vel"] * j_vel + WEIGHTS["angle"] * j_angle + WEIGHTS["grf"] * j_grf
-          + WEIGHTS["effort"] * j_eff)
+          + WEIGHTS["effort"] * j_eff + WEIGHTS["knee"] * j_knee)
     del target_speed  # already in the velocity sums
-    return Evaluation(j1, j2, j_vel, j_angle, j_grf, j_eff, dist,
+    return Evaluation(j1, j2, j_vel, j_angle, j_grf, j_eff, j_knee, dist,
                       float(summary["simulated_time_s"]), fell, False)

@@ -32,7 +32,7 @@ from exogait.errors import ExogaitError
 from exogait.optimize import space
 
 HISTORY_FIELDS = ["generation", "step", "best_J", "median_J", "best_J1", "best_J2", "J_vel",
-                  "J_angle", "J_grf", "J_effort", "best_distance_m", "best_fell", "sigma",
+                  "J_angle", "J_grf", "J_effort", "J_knee", "best_distance_m", "best_fell", "sigma",
                   "evaluations", "wall_time_s"]
 
 
@@ -186,7 +186,7 @@ class Optimizer:
                "median_J": float(np.median(J)), "best_J1": evals[i].get("J1"),
                "best_J2": evals[i].get("J2"), "J_vel": evals[i].get("J_vel"),
                "J_angle": evals[i].get("J_angle"), "J_grf": evals[i].get("J_grf"),
-               "J_effort": evals[i].get("J_effort"),
+               "J_effort": evals[i].get("J_effort"), "J_knee": evals[i].get("J_knee"),
                "best_distance_m": evals[i].get("distance_m"),
                "best_fell": evals[i].get("fell"), "sigma": float(self.es.sigma),
                "evaluations": st.evaluations}

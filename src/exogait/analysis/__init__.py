@@ -1,0 +1,1 @@
+"""exogait.analysis: gait events, cycles and metrics."""
