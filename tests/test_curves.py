@@ -27,6 +27,10 @@ from exogait.muscle.curves import (
     default_curves,
     fiber_force_length,
     force_velocity,
+    table_value,
+    table_value_slope,
+    tabulate,
+    tabulate_curves,
     tendon_force_length,
 )
 
@@ -516,3 +520,385 @@ def test_build_curves_overrides_and_defaults():
 def test_build_curves_rejects_bad_input(params):
     with pytest.raises(ValueError):
         build_curves(params)
+
+
+# --------------------------------------------------------------------------------------------
+# Tabulated curves (tabulate, table_value, table_value_slope)
+# --------------------------------------------------------------------------------------------
+
+TABLE_ERR = 1e-12  # required max |table - Bezier curve|, value and slope
+
+
+@pytest.fixture(scope="module")
+def default_tables() -> CurveSet:
+    return tabulate_curves(default_curves())
+
+
+@pytest.fixture(scope="module")
+def random_sets() -> list[tuple[dict, CurveSet, CurveSet]]:
+    """(parameters, curves, tables) for random valid parameters."""
+    rng = np.random.default_rng(20240611)
+    sets = []
+    for _ in range(6):
+        prm = _random_params(rng)
+        cs = build_curves(prm)
+        sets.append((prm, cs, tabulate_curves(cs)))
+    return sets
+
+
+def _eval_table(tab: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    vals = np.empty(xs.size)
+    slopes = np.empty(xs.size)
+    for i, x in enumerate(xs):
+        vals[i], slopes[i] = table_value_slope(tab, float(x))
+    return vals, slopes
+
+
+def _reference_ld(ctrl: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Value and slope of the Bezier spline in extended precision (independent of the module).
+
+    u by extended-precision bisection (_u_reference), then the Bernstein forms of y(u) and
+    of the derivatives x'(u), y'(u); linear extrapolation outside the spline's x-range.
+    """
+    ld = np.longdouble
+    vals = np.empty(xs.size, dtype=ld)
+    slopes = np.empty(xs.size, dtype=ld)
+    k5 = np.arange(6)
+    k4 = np.arange(5)
+    b5 = np.array([1, 5, 10, 10, 5, 1], dtype=ld)
+    b4 = np.array([1, 4, 6, 4, 1], dtype=ld)
+    xa, xb = ctrl[0, 0, 0], ctrl[-1, 0, 5]
+    p = ctrl.astype(ld)
+    s_first = (p[0, 1, 1] - p[0, 1, 0]) / (p[0, 0, 1] - p[0, 0, 0])
+    s_last = (p[-1, 1, 5] - p[-1, 1, 4]) / (p[-1, 0, 5] - p[-1, 0, 4])
+    left, right = xs <= xa, xs >= xb
+    vals[left] = p[0, 1, 0] + s_first * (xs[left] - p[0, 0, 0])
+    slopes[left] = s_first
+    vals[right] = p[-1, 1, 5] + s_last * (xs[right] - p[-1, 0, 5])
+    slopes[right] = s_last
+    seg = np.searchsorted(ctrl[:, 0, 5], xs, side="left")
+    for k in range(ctrl.shape[0]):
+        sel = (seg == k) & ~left & ~right
+        if not sel.any():
+            continue
+        u = _u_reference(ctrl[k, 0], xs[sel])[:, None]
+        basis5 = b5 * u**k5 * (1 - u) ** (5 - k5)
+        basis4 = b4 * u**k4 * (1 - u) ** (4 - k4)
+        vals[sel] = basis5 @ p[k, 1]
+        dx = basis4 @ (5 * np.diff(p[k, 0]))
+        dy = basis4 @ (5 * np.diff(p[k, 1]))
+        slopes[sel] = dy / dx
+    return vals, slopes
+
+
+def _dense(ctrl: np.ndarray, n: int = 20000, margin: float = 0.2) -> np.ndarray:
+    """n uniform points over the x-range plus margins, and every joint and its neighbours."""
+    lo, hi = ctrl[0, 0, 0], ctrl[-1, 0, 5]
+    pad = margin * (hi - lo)
+    return _samples(ctrl, lo - pad, hi + pad, n=n)
+
+
+def test_table_layout(default_tables):
+    assert isinstance(default_tables, CurveSet)
+    assert default_tables._fields == tuple(CURVES)
+    ncoef = None
+    for ctrl, tab in zip(default_curves(), default_tables, strict=True):
+        assert tab.ndim == 1 and tab.dtype == np.float64 and tab.flags.c_contiguous
+        n = int(tab[0])
+        assert n == ctrl.shape[0]
+        slope_first = (ctrl[0, 1, 1] - ctrl[0, 1, 0]) / (ctrl[0, 0, 1] - ctrl[0, 0, 0])
+        slope_last = (ctrl[-1, 1, 5] - ctrl[-1, 1, 4]) / (ctrl[-1, 0, 5] - ctrl[-1, 0, 4])
+        assert tuple(tab[1:7]) == (
+            ctrl[0, 0, 0],
+            ctrl[0, 1, 0],
+            slope_first,
+            ctrl[-1, 0, 5],
+            ctrl[-1, 1, 5],
+            slope_last,
+        )
+        n_cells = int(tab[7])
+        seg = tab[8 : 8 + 4 * n].reshape(n, 4)
+        np.testing.assert_array_equal(seg[:, 0], ctrl[:, 0, 0])
+        nb = seg[:, 3].astype(int) + 1
+        np.testing.assert_allclose(seg[:, 1], nb / (ctrl[:, 0, 5] - ctrl[:, 0, 0]), rtol=1e-15)
+        bin_recs = tab[8 + 4 * n : 8 + 4 * n + 4 * nb.sum()].reshape(-1, 4)
+        np.testing.assert_array_equal(seg[:, 2], 8 + 4 * n + 4 * np.cumsum(np.r_[0, nb[:-1]]))
+        assert np.all(np.diff(bin_recs[:, 0]) > 0.0)  # bins ordered by x
+        counts = bin_recs[:, 3].astype(int) + 1
+        assert counts.sum() == n_cells
+        coef_start = 8 + 4 * n + 4 * nb.sum()
+        ncoef_here = (tab.size - coef_start) // n_cells
+        assert coef_start + ncoef_here * n_cells == tab.size
+        assert ncoef is None or ncoef == ncoef_here
+        ncoef = ncoef_here
+        rows = coef_start + ncoef * np.cumsum(np.r_[0, counts[:-1]])
+        np.testing.assert_array_equal(bin_recs[:, 2], rows)
+        # Compact enough to stay cache-resident: ~59 kB for all four curves.
+        assert tab.size <= 4000
+    assert ncoef == 10  # degree-9 cells
+
+
+def test_table_matches_bezier_kernel(default_tables):
+    """Within 1e-12 of curve_value_slope, densely, extrapolation regions included."""
+    for name, ctrl, tab in zip(CURVES, default_curves(), default_tables, strict=True):
+        xs = _dense(ctrl)
+        assert xs.size >= 20000
+        v, s = _eval(ctrl, xs)
+        tv, ts = _eval_table(tab, xs)
+        assert np.abs(tv - v).max() < TABLE_ERR, name
+        assert np.abs(ts - s).max() < TABLE_ERR, name
+
+
+def test_table_matches_extended_precision_curve(default_tables, random_sets):
+    """Within 1e-12 of the exact curve (extended precision), default and random curves."""
+    pairs = [(default_curves(), default_tables)] + [(cs, tabs) for _, cs, tabs in random_sets]
+    for cs, tabs in pairs:
+        for name, ctrl, tab in zip(CURVES, cs, tabs, strict=True):
+            xs = _dense(ctrl, n=2000)
+            rv, rs = _reference_ld(ctrl, xs)
+            tv, ts = _eval_table(tab, xs)
+            assert np.abs(tv - rv).max() < TABLE_ERR, name
+            assert np.abs(ts - rs).max() < TABLE_ERR, name
+
+
+def test_table_value_equals_table_value_slope(default_tables, random_sets):
+    for cs, tabs in [(default_curves(), default_tables), random_sets[0][1:]]:
+        for ctrl, tab in zip(cs, tabs, strict=True):
+            for x in _dense(ctrl, n=2001):
+                assert table_value(tab, float(x)) == table_value_slope(tab, float(x))[0]
+
+
+@pytest.mark.parametrize("name", CURVES)
+def test_table_matches_opensim_h0914m_parameters(name, default_tables):
+    osim = _osim()
+    ref_obj = _osim_h0914m_params(osim)[name]
+    ctrl = getattr(default_curves(), name)
+    xs = _samples(ctrl, *SAMPLE_RANGE[name])
+    tv, ts = _eval_table(getattr(default_tables, name), xs)
+    rv, rs = _eval_osim(ref_obj, xs)
+    _assert_matches(tv, rv, f"{name} table value")
+    _assert_matches(ts, rs, f"{name} table slope")
+
+
+def test_table_random_parameters_match_opensim(random_sets):
+    osim = _osim()
+    for prm, cs, tabs in random_sets[:3]:
+        a, f, p, t = (prm[k] for k in CURVES)
+        objs = {
+            "active_force_length": osim.ActiveForceLengthCurve(*a.values()),
+            "force_velocity": osim.ForceVelocityCurve(*f.values()),
+            "fiber_force_length": osim.FiberForceLengthCurve(*p.values()),
+            "tendon_force_length": osim.TendonForceLengthCurve(*t.values()),
+        }
+        for name, obj in objs.items():
+            ctrl = getattr(cs, name)
+            lo, hi = ctrl[0, 0, 0], ctrl[-1, 0, 5]
+            xs = _samples(ctrl, lo - 0.2 * (hi - lo), hi + 0.2 * (hi - lo), n=601)
+            tv, ts = _eval_table(getattr(tabs, name), xs)
+            rv, rs = _eval_osim(obj, xs)
+            _assert_matches(tv, rv, f"{name} {prm[name]} table value")
+            _assert_matches(ts, rs, f"{name} {prm[name]} table slope")
+
+
+def _table_cells(tab: np.ndarray) -> list[tuple[int, float, np.ndarray, float, int]]:
+    """Every cell in x order: (segment, inv_h, coefficients c0.., s at its right end, index).
+
+    ``index`` is the position of the cell's c0 in the table.
+
+    Decodes the layout documented in tabulate; s runs from 0 at the cell's left end.
+    """
+    n = int(tab[0])
+    n_bins = int(sum(tab[8 + 4 * k + 3] + 1 for k in range(n)))
+    coef_start = 8 + 4 * n + 4 * n_bins
+    ncoef = (tab.size - coef_start) // int(tab[7])
+    cells = []
+    for k in range(n):
+        r = 8 + 4 * k
+        first, nb = int(tab[r + 2]), int(tab[r + 3]) + 1
+        seg_end = tab[8 + 4 * (k + 1)] if k + 1 < n else tab[4]
+        for b in range(nb):
+            q = first + 4 * b
+            xb, inv_h, row, count = tab[q], tab[q + 1], int(tab[q + 2]), int(tab[q + 3]) + 1
+            bin_end = tab[q + 4] if b + 1 < nb else seg_end
+            for i in range(count):
+                s_end = 1.0 if i + 1 < count else (bin_end - xb) * inv_h - i
+                at = row + ncoef * i
+                cells.append((k, inv_h, tab[at : at + ncoef], s_end, at))
+    return cells
+
+
+def _cell_derivs(coef: np.ndarray, inv_h: float, s: float) -> tuple[float, float, float]:
+    """Value, dy/dx and d2y/dx2 of one cell's polynomial at local variable s."""
+    poly = np.polynomial.Polynomial(coef)
+    return poly(s), poly.deriv(1)(s) * inv_h, poly.deriv(2)(s) * inv_h**2
+
+
+def _table_edge_jumps(tab: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """|right - left| limits of value, slope, curvature at every interior cell edge.
+
+    The last column of the returned list marks edges that are segment joints.
+    """
+    cells = _table_cells(tab)
+    jumps = []
+    joint = []
+    for (k0, ih0, c0, s0, _), (k1, ih1, c1, _, _) in zip(cells[:-1], cells[1:], strict=True):
+        left = _cell_derivs(c0, ih0, s0)
+        right = _cell_derivs(c1, ih1, 0.0)
+        jumps.append([abs(r - lf) for r, lf in zip(right, left, strict=True)])
+        joint.append(k1 != k0)
+    jumps = np.array(jumps)
+    return jumps[:, 0], jumps[:, 1], jumps[:, 2], joint
+
+
+@pytest.mark.parametrize("name", CURVES)
+def test_table_c2_at_cell_edges_joints_and_ends(name, default_tables):
+    """Exact one-sided limits of every cell polynomial agree at every edge (value, slope, y'')."""
+    tab = getattr(default_tables, name)
+    ctrl = getattr(default_curves(), name)
+    xs = np.linspace(ctrl[0, 0, 0], ctrl[-1, 0, 5], 4001)
+    s = _eval(ctrl, xs)[1]
+    d2_scale = np.abs(np.diff(s) / np.diff(xs)).max()
+    s_scale = np.abs(s).max()
+    dv, ds, dd, joint = _table_edge_jumps(tab)
+    assert sum(joint) == ctrl.shape[0] - 1  # every segment joint is a cell edge
+    assert dv.max() <= 1e-15
+    assert ds.max() <= 1e-13 * max(s_scale, 1.0)
+    assert dd.max() <= 1e-11 * d2_scale
+    # Ends: the first and last cells meet the linear extrapolation with C2.
+    cells = _table_cells(tab)
+    _, ih, c, _, _ = cells[0]
+    y0, s0, d20 = _cell_derivs(c, ih, 0.0)
+    assert y0 == tab[2] and abs(s0 - tab[3]) <= 1e-15 * max(abs(tab[3]), 1.0)
+    assert abs(d20) <= 1e-11 * d2_scale
+    _, ih, c, s_end, _ = cells[-1]
+    y1, s1, d21 = _cell_derivs(c, ih, s_end)
+    assert abs(y1 - tab[5]) <= 1e-15 and abs(s1 - tab[6]) <= 1e-13 * max(abs(tab[6]), 1.0)
+    assert abs(d21) <= 1e-11 * d2_scale
+
+
+def _fd_table(tab: np.ndarray, x: float, h: float) -> tuple[float, float, float, float, float]:
+    """Value jump, left/right slope and left/right second-derivative estimate at x."""
+    yl, sl = table_value_slope(tab, x - h)
+    y0, s0 = table_value_slope(tab, x)
+    yr, sr = table_value_slope(tab, x + h)
+    return abs(yr - yl), sl, sr, (s0 - sl) / h, (sr - s0) / h
+
+
+@pytest.mark.parametrize("name", CURVES)
+def test_table_c1_c2_through_kernel(name, default_tables):
+    """The evaluation kernel is C1/C2 at joints, ends and (a sample of) cell edges."""
+    tab = getattr(default_tables, name)
+    ctrl = getattr(default_curves(), name)
+    xs = np.linspace(ctrl[0, 0, 0], ctrl[-1, 0, 5], 4001)
+    s = _eval(ctrl, xs)[1]
+    d2_scale = np.abs(np.diff(s) / np.diff(xs)).max()
+    s_scale = np.abs(s).max()
+    edges = list(ctrl[:, 0, 0]) + [ctrl[-1, 0, 5]]  # joints and ends
+    # Cell edges: reconstruct their x from the bin records (every 7th cell).
+    n = int(tab[0])
+    for k in range(n):
+        r = 8 + 4 * k
+        for b in range(int(tab[r + 3]) + 1):
+            q = int(tab[r + 2]) + 4 * b
+            edges += [tab[q] + i / tab[q + 1] for i in range(1, int(tab[q + 3]) + 1, 7)]
+    width = np.min(np.diff(np.unique(edges)))
+    h = 1e-3 * width
+    for x in edges:
+        dy, sl, sr, d2l, d2r = _fd_table(tab, float(x), h)
+        assert dy <= 3 * h * s_scale + 1e-14  # C0
+        assert abs(sr - sl) <= 4 * h * d2_scale + 1e-12 * s_scale  # C1
+        assert abs(d2r - d2l) <= 1e-3 * d2_scale  # C2
+
+
+def test_table_continuity_checks_detect_breaks(default_tables):
+    """The edge checks above do see a slope or curvature break (sanity of the test)."""
+    tab = default_tables.tendon_force_length.copy()
+    _, ds, dd, _ = _table_edge_jumps(tab)
+    base = dd.max()
+    # Perturb one cell's c2 (curvature jump at its left edge) or c1 (slope jump).
+    row = _table_cells(tab)[int(tab[7]) // 2][4]
+    bent = tab.copy()
+    bent[row + 2] += 1e-6
+    assert _table_edge_jumps(bent)[2].max() > 1e3 * max(base, 1e-12)
+    kinked = tab.copy()
+    kinked[row + 1] += 1e-6
+    assert _table_edge_jumps(kinked)[1].max() > 1e3 * max(ds.max(), 1e-15)
+
+
+def test_table_closed_form(default_tables):
+    t = default_tables
+    fv = t.force_velocity
+    assert table_value_slope(fv, 0.0) == pytest.approx((1.0, 5.0), rel=1e-13)
+    assert table_value_slope(fv, -1.0) == pytest.approx((0.0, 0.0), abs=1e-13)
+    assert table_value_slope(fv, 1.0) == pytest.approx((1.4, 0.0), abs=1e-13)
+    assert table_value_slope(fv, -2.0) == (0.0, 0.0)
+    assert table_value_slope(fv, 3.0) == pytest.approx((1.4, 0.0), abs=1e-15)
+    tendon = t.tendon_force_length
+    k_iso = 1.375 / 0.049
+    assert table_value_slope(tendon, 1.0) == (0.0, 0.0)
+    assert table_value_slope(tendon, 0.97) == (0.0, 0.0)  # slack tendon
+    assert table_value_slope(tendon, 1.049) == pytest.approx((1.0, k_iso), rel=1e-13)
+    assert table_value_slope(tendon, 1.08) == pytest.approx((1.0 + k_iso * 0.031, k_iso), rel=1e-12)
+    afl = t.active_force_length
+    assert table_value_slope(afl, 1.0) == pytest.approx((1.0, 0.0), abs=1e-13)
+    for x in (0.0, 0.4441, 1.8123, 2.5):
+        assert table_value_slope(afl, x) == pytest.approx((0.0, 0.0), abs=1e-15)
+    pe = t.fiber_force_length
+    assert table_value_slope(pe, 1.7) == pytest.approx((1.0, 2.0 / 0.7), rel=1e-13)
+    assert table_value_slope(pe, 0.9) == (0.0, 0.0)
+    nonzero = tabulate(force_velocity(concentric_slope_at_vmax=0.1, eccentric_slope_at_vmax=0.05))
+    assert table_value_slope(nonzero, -1.5) == pytest.approx((-0.05, 0.1), rel=1e-12)
+    assert table_value_slope(nonzero, 2.0) == pytest.approx((1.45, 0.05), rel=1e-12)
+
+
+def test_table_nan_and_arguments():
+    ctrl = default_curves().tendon_force_length
+    tab = tabulate(ctrl)
+    assert np.isnan(table_value(tab, float("nan")))
+    assert np.isnan(table_value_slope(tab, float("nan"))[0])
+    with pytest.raises(ValueError):
+        tabulate(ctrl[0])
+    with pytest.raises(ValueError):
+        tabulate(ctrl, tol=0.0)
+    with pytest.raises(ValueError):
+        tabulate(ctrl, cells_per_segment=0)
+    with pytest.raises(ValueError):
+        tabulate(ctrl[::-1])  # segments out of order
+    with pytest.raises(TypeError):
+        tabulate(ctrl, 64)  # type: ignore[misc]  # keyword-only
+
+
+def test_table_fixed_cells_per_segment():
+    ctrl = default_curves().fiber_force_length
+    tab = tabulate(ctrl, cells_per_segment=16)
+    assert int(tab[7]) == 16 * ctrl.shape[0]
+    n = int(tab[0])
+    assert all(tab[8 + 4 * k + 3] == 0 for k in range(n))  # one bin per segment
+    xs = _dense(ctrl, n=2001)
+    v, s = _eval(ctrl, xs)
+    tv, ts = _eval_table(tab, xs)
+    assert np.abs(tv - v).max() < 1e-9 and np.abs(ts - s).max() < 1e-6
+    dv, ds, dd, _ = _table_edge_jumps(tab)
+    assert dv.max() <= 1e-15 and ds.max() <= 1e-13
+
+
+def test_table_curveset_usable_in_numba(default_tables):
+    @njit
+    def total(tabs, x):
+        return (
+            table_value(tabs.active_force_length, x)
+            + table_value_slope(tabs.force_velocity, x - 1.0)[1]
+            + table_value(tabs.fiber_force_length, x)
+            + table_value(tabs.tendon_force_length, x)
+        )
+
+    x = 1.02
+    t = default_tables
+    expected = (
+        table_value(t.active_force_length, x)
+        + table_value_slope(t.force_velocity, x - 1.0)[1]
+        + table_value(t.fiber_force_length, x)
+        + table_value(t.tendon_force_length, x)
+    )
+    assert total(t, x) == pytest.approx(expected, rel=1e-15)
+    assert tabulate_curves(default_curves(), cells_per_segment=4)._fields == CurveSet._fields

@@ -72,7 +72,7 @@ def walking_start(model, P, W):
     for m in range(14):
         y[ILM + m] = static_equilibrium_fiber_length(
             y[IA + m], W.lmt[m], model.l_opt[m], model.l_slack[m], model.alpha_opt[m],
-            model.curve_afl, model.curve_pfl, model.curve_tfl)
+            model.table_afl, model.table_pfl, model.table_tfl)
     return y
 
 

@@ -153,8 +153,8 @@ def test_fiber_velocity_solver_residual_grid(model):
                     l_mt = ls * (1.0 + strain) + l_m * ca
                     for guess in (0.0, -5.0, 50.0):
                         muscle_state(a, l_m, l_mt, model.f_opt[m], lo, ls, al,
-                                     model.fiber_damping, model.curve_afl, model.curve_fv,
-                                     model.curve_pfl, model.curve_tfl, P.fv_max, guess, out)
+                                     model.fiber_damping, model.table_afl, model.table_fv,
+                                     model.table_pfl, model.table_tfl, P.fv_max, guess, out)
                         assert out[9] >= 0, (m, a, ln, strain, guess)
                         assert np.all(np.isfinite(out))
                         lnu = out[10] / lo
@@ -179,16 +179,17 @@ def test_fiber_velocity_solver_direct(model):
     fv_max = make_params(model).fv_max
     beta = model.fiber_damping
     # a f_L = 0: beta v = target exactly
-    v, fv, it = solve_fiber_velocity(0.0, 0.2, 1.0, beta, model.curve_fv, fv_max, 0.0)
+    v, fv, it = solve_fiber_velocity(0.0, 0.2, 1.0, beta, model.table_fv, fv_max, 0.0)
     assert it >= 0 and v == pytest.approx(8.0, rel=1e-12)
     for act_fl in (1e-12, 1e-6, 1e-3, 0.01, 0.5, 1.0):
         for target in (0.0, 0.3, 1.0, 1.5, 5.0):
             for guess in (-100.0, 0.0, 100.0):
-                v, fv, it = solve_fiber_velocity(act_fl, 0.0, target, beta, model.curve_fv,
+                v, fv, it = solve_fiber_velocity(act_fl, 0.0, target, beta, model.table_fv,
                                                  fv_max, guess)
                 assert it >= 0
-                assert fv == pytest.approx(curve_value(model.curve_fv, v), abs=1e-15)
+                # the solver evaluates the tabulated curve (within 1e-13 of the Bezier)
+                assert fv == pytest.approx(curve_value(model.curve_fv, v), abs=1e-12)
                 assert abs(act_fl * fv + beta * v - target) < 1e-9
     # isometric: a f_L f_V(0) = f_T / cos(alpha) -> v = 0 (f_V(0) = 1)
-    v, fv, it = solve_fiber_velocity(0.6, 0.1, 0.7, beta, model.curve_fv, fv_max, 0.3)
+    v, fv, it = solve_fiber_velocity(0.6, 0.1, 0.7, beta, model.table_fv, fv_max, 0.3)
     assert abs(v) < 1e-10 and fv == pytest.approx(1.0, abs=1e-12)

@@ -541,10 +541,10 @@ def test_osim_millard_equilibrium(osim_full, exo):
                 l_s,
                 al,
                 md.fiber_damping,
-                md.curve_afl,
-                md.curve_fv,
-                md.curve_pfl,
-                md.curve_tfl,
+                md.table_afl,
+                md.table_fv,
+                md.table_pfl,
+                md.table_tfl,
                 P.fv_max,
                 0.0,
                 out,
@@ -555,7 +555,7 @@ def test_osim_millard_equilibrium(osim_full, exo):
             err["a_curve"] = max(err["a_curve"], abs(out[6] - r["fl"]), abs(out[8] - r["fpe"]))
             # (c) exogait's static equilibrium vs OpenSim's returned one
             lm = static_equilibrium_fiber_length(
-                a[m], r["lmt"], l_opt, l_s, al, md.curve_afl, md.curve_pfl, md.curve_tfl
+                a[m], r["lmt"], l_opt, l_s, al, md.table_afl, md.table_pfl, md.table_tfl
             )
             muscle_state(
                 a[m],
@@ -566,10 +566,10 @@ def test_osim_millard_equilibrium(osim_full, exo):
                 l_s,
                 al,
                 md.fiber_damping,
-                md.curve_afl,
-                md.curve_fv,
-                md.curve_pfl,
-                md.curve_tfl,
+                md.table_afl,
+                md.table_fv,
+                md.table_pfl,
+                md.table_tfl,
                 P.fv_max,
                 0.0,
                 out,

@@ -158,7 +158,7 @@ def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -
         for m in range(14):
             y[ILM + m] = static_equilibrium_fiber_length(
                 y[IA + m], W.lmt[m], model.l_opt[m], model.l_slack[m], model.alpha_opt[m],
-                model.curve_afl, model.curve_pfl, model.curve_tfl)
+                model.table_afl, model.table_pfl, model.table_tfl)
         exc = _first_excitations(model, scenario, params, y)
         y[IA:] = np.clip(exc, model.a_min, 1.0)
     return y
@@ -178,7 +178,7 @@ def _set_initial_load(P, W, y, slope, load, k) -> None:
         return float(np.sum(k * d ** 1.5)) - load
 
     lo, hi = -0.5, 0.5
-    for _ in range(100):
+    for _ in range(45):  # 1 m / 2^45: below 1e-13 m
         mid = 0.5 * (lo + hi)
         if elastic(mid) > 0.0:
             lo = mid

@@ -78,6 +78,7 @@ def make_params(model: Model) -> Params:
     l_min = np.array([min_fiber_length(lo, ao) for lo, ao in zip(model.l_opt, model.alpha_opt,
                                                                   strict=True)])
     fv_max = float(curve_value(model.curve_fv, 50.0))
+    # the step evaluates the tabulated curves (within 1e-13 of the Bezier curves)
     return Params(
         parent=model.parent, coord=model.coord, joint_offset=model.joint_offset,
         com=model.com, mass=model.mass, inertia=model.inertia, gravity=model.gravity,
@@ -85,8 +86,8 @@ def make_params(model: Model) -> Params:
         path_z=model.path_z, f_opt=model.f_opt, l_opt=model.l_opt, l_slack=model.l_slack,
         alpha_opt=model.alpha_opt, v_max=model.v_max, l_min=l_min, beta=model.fiber_damping,
         tau_act=model.tau_act, tau_deact=model.tau_deact, a_min=model.a_min,
-        curve_afl=model.curve_afl, curve_fv=model.curve_fv, curve_pfl=model.curve_pfl,
-        curve_tfl=model.curve_tfl, fv_max=fv_max,
+        curve_afl=model.table_afl, curve_fv=model.table_fv, curve_pfl=model.table_pfl,
+        curve_tfl=model.table_tfl, fv_max=fv_max,
         sphere_seg=model.sphere_seg, sphere_center=model.sphere_center,
         sphere_radius=model.sphere_radius, contact=model.contact,
         knee_limit=model.knee_limit, k_int=model.k_int, d_int=model.d_int,

@@ -97,6 +97,12 @@ class Model:
     curve_fv: np.ndarray  # force-velocity f_V(v~)
     curve_pfl: np.ndarray  # passive fibre force-length f_PE(l~)
     curve_tfl: np.ndarray  # tendon force-length f_T(l~_T)
+    # the same curves as piecewise polynomial tables (exogait.muscle.curves.tabulate), used by
+    # the simulation step; within 1e-13 of the Bezier curves
+    table_afl: np.ndarray
+    table_fv: np.ndarray
+    table_pfl: np.ndarray
+    table_tfl: np.ndarray
     # contact
     sphere_seg: np.ndarray  # int64[4]
     sphere_center: np.ndarray  # float64[4, 2] in the foot frame (origin at the ankle)
@@ -304,6 +310,7 @@ def _build(d: dict, fname: str, source: str, sha: str) -> Model:
         cs = curves_mod.build_curves(curve_params)
     except (TypeError, ValueError) as e:
         raise r.fail("muscle_model.curves", str(e)) from None
+    tabs = _tables(cs)
 
     met = r.table(d, "metabolics", "")
     sigma = r.num(met, "specific_tension", "metabolics", positive=True)
@@ -416,7 +423,8 @@ def _build(d: dict, fname: str, source: str, sha: str) -> Model:
         path_start=np.array(starts, dtype=np.int64), path_seg=np.array(segs, dtype=np.int64),
         path_xy=np.array(xys), path_z=np.array(zs), curve_afl=np.array(cs.active_force_length),
         curve_fv=np.array(cs.force_velocity), curve_pfl=np.array(cs.fiber_force_length),
-        curve_tfl=np.array(cs.tendon_force_length), sphere_seg=sphere_seg,
+        curve_tfl=np.array(cs.tendon_force_length), table_afl=tabs[0], table_fv=tabs[1],
+        table_pfl=tabs[2], table_tfl=tabs[3], sphere_seg=sphere_seg,
         sphere_center=sphere_center, sphere_radius=sphere_radius, contact=contact,
         knee_limit=knee_limit, cable=cable,
     )
@@ -429,3 +437,16 @@ def _build(d: dict, fname: str, source: str, sha: str) -> Model:
         fiber_damping=beta, tau_act=tau_a, tau_deact=tau_d, a_min=a_min,
         k_int=k_int, d_int=d_int, cable_max_force=cable_max, raw=d, **arrays,
     )
+
+
+_TABLE_CACHE: dict[bytes, tuple[np.ndarray, ...]] = {}
+
+
+def _tables(cs: Any) -> tuple[np.ndarray, ...]:
+    """Tabulated curves, built once per distinct set of control points (0.3-0.6 s each)."""
+    key = b"".join(np.ascontiguousarray(c).tobytes() for c in cs)
+    if key not in _TABLE_CACHE:
+        t = curves_mod.tabulate_curves(cs)
+        _TABLE_CACHE[key] = (t.active_force_length, t.force_velocity, t.fiber_force_length,
+                             t.tendon_force_length)
+    return tuple(a.copy() for a in _TABLE_CACHE[key])

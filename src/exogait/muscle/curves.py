@@ -41,6 +41,14 @@ model H0914M uses) ``Millard2012EquilibriumMuscle`` evaluates ``ForceVelocityCur
 the inverse curve (``ForceVelocityInverseCurve``) is only used by the undamped elastic-tendon
 formulation and is not provided here.
 
+Tables
+------
+For the simulation's hot path, :func:`tabulate` turns a curve into a piecewise polynomial
+in x (degree-9 Hermite cells on an adaptive two-level grid, C2, within 1e-13 of the Bezier
+curve in value and slope), packed in one float64 array; :func:`table_value` and
+:func:`table_value_slope` evaluate it without solving for u (about 5x faster than
+:func:`curve_value_slope`). :func:`tabulate_curves` does this for a whole :class:`CurveSet`.
+
 References
 ----------
 Millard M, Uchida T, Seth A, Delp SL (2013). Flexing computational muscle: modeling and
@@ -59,6 +67,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "TABLE_TOLERANCE",
     "CurveSet",
     "active_force_length",
     "build_curves",
@@ -67,6 +76,10 @@ __all__ = [
     "default_curves",
     "fiber_force_length",
     "force_velocity",
+    "table_value",
+    "table_value_slope",
+    "tabulate",
+    "tabulate_curves",
     "tendon_force_length",
 ]
 
@@ -502,7 +515,8 @@ def tendon_force_length(
 class CurveSet(NamedTuple):
     """The four Millard curves of one muscle model (immutable; usable inside numba code).
 
-    Each field is a control-point array of shape ``(n_segments, 2, 6)``.
+    Each field is a control-point array of shape ``(n_segments, 2, 6)``, or, in a set from
+    :func:`tabulate_curves`, the curve's 1-D table.
     """
 
     active_force_length: np.ndarray
@@ -764,8 +778,15 @@ TABLE_TOLERANCE = 1e-13
 # Hermite cell of order q peaks at s = 1/2, the slope error at s = (1 +- 1/sqrt(2q+1))/2;
 # the other points guard against features the cell does not resolve.
 _CHECK_S = np.array(
-    [0.05, 0.15, 0.5 - 0.5 / math.sqrt(2 * _TAB_ORDER + 1), 0.5,
-     0.5 + 0.5 / math.sqrt(2 * _TAB_ORDER + 1), 0.85, 0.95],
+    [
+        0.05,
+        0.15,
+        0.5 - 0.5 / math.sqrt(2 * _TAB_ORDER + 1),
+        0.5,
+        0.5 + 0.5 / math.sqrt(2 * _TAB_ORDER + 1),
+        0.85,
+        0.95,
+    ],
     dtype=np.longdouble,
 )
 # Most bins per segment and cells per bin tried by tabulate.
@@ -837,8 +858,10 @@ def _hermite_inverse(q: int) -> np.ndarray:
                 f = rows[r][c]
                 rows[r] = [v - f * w for v, w in zip(rows[r], rows[c], strict=True)]
     return np.array(
-        [[np.longdouble(v.numerator) / np.longdouble(v.denominator) for v in row[m:]]
-         for row in rows]
+        [
+            [np.longdouble(v.numerator) / np.longdouble(v.denominator) for v in row[m:]]
+            for row in rows
+        ]
     )
 
 
@@ -965,9 +988,7 @@ def _fit_bins(
     last_cell = cell_start + counts - 1
     widths = h[cell_bin]
     near0 = np.abs(rel0[last - 1]) < np.abs(rel1[last - 1])
-    widths[last_cell] = np.where(
-        near0, rel0[last] - rel0[last - 1], rel1[last] - rel1[last - 1]
-    )
+    widths[last_cell] = np.where(near0, rel0[last] - rel0[last - 1], rel1[last] - rel1[last - 1])
     ratio = widths / h[cell_bin]
 
     # Per cell, in s' = (x - x_cell) / width: the low coefficients are the left edge's
@@ -1030,7 +1051,9 @@ def _fit_bins_adaptive(exact, xa, xb, counts, ends, tol):
         todo = todo[bad]
         if todo.size:
             grow = (e[bad] / tol) ** (1.0 / (2 * _TAB_ORDER + 1)) * 1.05
-            counts[todo] = np.maximum(counts[todo] + 1, np.ceil(counts[todo] * np.minimum(grow, 4.0)))
+            counts[todo] = np.maximum(
+                counts[todo] + 1, np.ceil(counts[todo] * np.minimum(grow, 4.0))
+            )
             if counts[todo].max() > _MAX_CELLS_PER_BIN:
                 return None
     # Shrink bins with error to spare to the count the error model predicts (twice).
@@ -1088,28 +1111,36 @@ def _fit_segment(exact, ends, tol, cells_per_segment):
 
 
 def tabulate(
-    ctrl: np.ndarray, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
+    ctrl: np.ndarray, *, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
 ) -> np.ndarray:
     """Tabulate a Bezier-spline curve as a C2 piecewise polynomial in x.
 
     Each Bezier segment ``k``, with x-range ``[x0_k, x1_k]``, is split into ``nb_k`` equal
     bins and each bin into its own number of equal cells. At every cell edge the exact
-    derivatives 0 to 4 of the Bezier curve with respect to x are computed (u solved to
-    extended precision; series reversion of x(u)), and each cell holds the degree-9
-    Hermite interpolant of these ten numbers. Every cell lies inside one segment, where
-    the curve is analytic, so the error is O(h^10) in value and O(h^9) in slope. The
-    table is C2 everywhere (C4 inside segments): across cell and bin edges by
-    construction; across segment joints, where the Bezier spline is C2, both sides use
-    the same value, slope and curvature (the one-sided Bezier values, equal to rounding
-    error, are averaged) and their own third and fourth derivatives; at the ends, where
-    the spline's curvature vanishes, into the linear extrapolation.
+    derivatives 0 to 4 of the Bezier curve with respect to x are computed in extended
+    precision (u solved by Newton steps; the x-derivatives by series reversion of x(u)),
+    and each cell holds the degree-9 Hermite interpolant of these ten numbers. Every cell
+    lies inside one segment, where the curve is analytic, so the error is O(h^10) in value
+    and O(h^9) in slope. The table is C2 everywhere (C4 inside segments): across cell and
+    bin edges by construction; across segment joints, where the Bezier spline is C2, both
+    sides use the same value, slope and curvature (the one-sided Bezier values, equal to
+    rounding error, are averaged) and their own third and fourth derivatives; at the ends,
+    where the spline's curvature vanishes, into the linear extrapolation.
 
-    Why adaptive, and why degree 9: the corners bend sharply where x'(u) is small, so
-    y(x) has complex singularities close to the real axis. Equal cells per segment of a
-    quintic (order 2) Hermite need ~60000 cells for the four default curves to meet 1e-13
-    in slope. Each bin gets the fewest cells for which the error of value and slope at
-    7 points per cell is <= ``tol``, and each segment the bin count in 1, 2, 4, ..., 64
-    giving the smallest table; the two-level grid keeps the lookup O(1).
+    Why adaptive, and why degree 9: the corners bend sharply where x'(u) is small, so y(x)
+    has complex singularities close to the real axis, and low-order pieces need tiny
+    cells. To meet 1e-13 in slope on the four default curves, quintic Hermite cells (value,
+    slope, curvature) need about 60000 cells at equal widths per segment and about 7000
+    with the adaptive grid below (350 kB); degree 9 needs about 700 (59 kB).
+
+    Grid: each bin gets the fewest cells for which the error of value and slope, checked
+    against the extended-precision curve at 7 points per cell, is <= ``tol`` (cell counts
+    raised and lowered by the error model err ~ n^-9); each segment gets the bin count
+    among 1, 2, 4, ..., 1024 that gives the smallest table. The lookup stays O(1): a scan
+    over the segment starts, then two affine index computations.
+
+    The build relies on an 80-bit ``numpy.longdouble`` (x86 Linux); where ``longdouble`` is
+    plain double it may need more cells or fail to reach ``tol``.
 
     Parameters
     ----------
@@ -1194,7 +1225,14 @@ def tabulate(
     coef_start = bin_start + _TAB_REC * n_bins
     tab = np.empty(coef_start + _TAB_NCOEF * n_cells, dtype=np.float64)
     tab[:_TAB_HEADER] = (
-        n, xa, ctrl[0, 1, 0], slope_first, xb, ctrl[n - 1, 1, 5], slope_last, n_cells
+        n,
+        xa,
+        ctrl[0, 1, 0],
+        slope_first,
+        xb,
+        ctrl[n - 1, 1, 5],
+        slope_last,
+        n_cells,
     )
     rec, row = bin_start, coef_start
     for k, (bins, inv_bin_width) in enumerate(segments):
@@ -1246,7 +1284,7 @@ def table_value_slope(tab: np.ndarray, x: float) -> tuple[float, float]:
     value : float
     slope : float
         At and beyond the ends of the x-range: the straight line through the end point
-        with the end slope, as :func:`curve_value_slope`. NaN gives NaN.
+        with the end slope, as :func:`curve_value_slope`. A NaN ``x`` gives a NaN value.
     """
     if x <= tab[1]:
         return tab[2] + tab[3] * (x - tab[1]), tab[3]
@@ -1289,7 +1327,7 @@ def table_value(tab: np.ndarray, x: float) -> float:
 
 
 def tabulate_curves(
-    cs: CurveSet, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
+    cs: CurveSet, *, tol: float = TABLE_TOLERANCE, cells_per_segment: int | None = None
 ) -> CurveSet:
     """Tabulate all four curves of a :class:`CurveSet` (see :func:`tabulate`).
 
@@ -1308,4 +1346,4 @@ def tabulate_curves(
         The same fields, each holding a 1-D table for :func:`table_value` /
         :func:`table_value_slope`.
     """
-    return CurveSet(*(tabulate(ctrl, tol, cells_per_segment) for ctrl in cs))
+    return CurveSet(*(tabulate(ctrl, tol=tol, cells_per_segment=cells_per_segment) for ctrl in cs))

@@ -14,6 +14,9 @@ State: the fibre length l_M. Given activation a, l_M and the path length l_MT:
 The residual is strictly increasing in v~ (slope a f_L f_V' + beta >= beta > 0), so the root is
 unique; it is bracketed by f_V in [0, f_V,max] and found by Newton's method (S3-S5) with a bisection
 safeguard, so it always converges.
+
+The curves are passed as the model's tables (:func:`exogait.muscle.curves.tabulate`: the Bezier
+curves as C2 piecewise polynomials within 1e-13), which are 4-5x faster to evaluate.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from exogait.muscle.curves import curve_value, curve_value_slope
+from exogait.muscle.curves import table_value, table_value_slope
 
 #: fibre length floor as a fraction of l_opt (below f_L's support; keeps cos(alpha) > 0.1)
 MIN_FIBER_FRACTION = 0.2
@@ -64,7 +67,7 @@ def solve_fiber_velocity(act_fl, pas, rhs, beta, curve_fv, fv_max, v_guess):
         v = 0.5 * (lo + hi)
     fv = 0.0
     for it in range(NEWTON_MAX_ITER):
-        fv, dfv = curve_value_slope(curve_fv, v)
+        fv, dfv = table_value_slope(curve_fv, v)
         g = act_fl * fv + beta * v - target
         if abs(g) < NEWTON_TOL:
             return v, fv, it
@@ -77,7 +80,7 @@ def solve_fiber_velocity(act_fl, pas, rhs, beta, curve_fv, fv_max, v_guess):
         if vn <= lo or vn >= hi:
             vn = 0.5 * (lo + hi)
         if abs(vn - v) < 1e-15:
-            fv, dfv = curve_value_slope(curve_fv, vn)
+            fv, dfv = table_value_slope(curve_fv, vn)
             return vn, fv, it
         v = vn
     return v, fv, -1
@@ -100,14 +103,14 @@ def muscle_state(a, l_m, l_mt, f_opt, l_opt, l_s, alpha_opt, beta, curve_afl, cu
     sa = hgt / l_m
     ca = np.sqrt(1.0 - sa * sa)
     l_t = l_mt - l_m * ca
-    ft = curve_value(curve_tfl, l_t / l_s)
+    ft = table_value(curve_tfl, l_t / l_s)
     if ft < 0.0:
         ft = 0.0
     ln = l_m / l_opt
-    fl = curve_value(curve_afl, ln)
+    fl = table_value(curve_afl, ln)
     if fl < 0.0:
         fl = 0.0
-    fpe = curve_value(curve_pfl, ln)
+    fpe = table_value(curve_pfl, ln)
     if fpe < 0.0:
         fpe = 0.0
     v, fv, it = solve_fiber_velocity(a * fl, fpe, ft / ca, beta, curve_fv, fv_max, v_guess)
@@ -141,9 +144,9 @@ def static_equilibrium_fiber_length(a, l_mt, l_opt, l_s, alpha_opt, curve_afl, c
     def resid(lm):
         ca = np.sqrt(1.0 - (hgt / lm) ** 2)
         lt = l_mt - lm * ca
-        ft = curve_value(curve_tfl, lt / l_s)
+        ft = table_value(curve_tfl, lt / l_s)
         ln = lm / l_opt
-        return ft / ca - (a * curve_value(curve_afl, ln) + curve_value(curve_pfl, ln))
+        return ft / ca - (a * table_value(curve_afl, ln) + table_value(curve_pfl, ln))
 
     rlo = resid(lo)
     if rlo <= 0.0:
