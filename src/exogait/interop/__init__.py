@@ -1,0 +1,1 @@
+"""exogait.interop: OpenSim export and experimental-data comparison."""
