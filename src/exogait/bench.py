@@ -136,7 +136,7 @@ def _reference_osim() -> Path | None:
 
 
 def run_bench(repeats: int = 5, with_opensim: bool = True, with_compile: bool = False,
-              opensim_duration: float = 10.0) -> dict[str, Any]:
+              opensim_duration: float = 10.0, total: float = 10.0) -> dict[str, Any]:
     """All figures of ``exogait bench`` as one dict."""
     out: dict[str, Any] = {"exogait_version": __version__, "python": platform.python_version(),
                            "machine": f"{platform.machine()} {platform.processor()}".strip(),
@@ -145,9 +145,9 @@ def run_bench(repeats: int = 5, with_opensim: bool = True, with_compile: bool = 
     t = time.perf_counter()
     _first_call()
     out["first_call_s"] = time.perf_counter() - t
-    fast = realtime_factor("fast", repeats)
+    fast = realtime_factor("fast", repeats, total)
     out.update(fast)
-    paper = realtime_factor("paper", repeats)
+    paper = realtime_factor("paper", repeats, total)
     out["paper_realtime_factor"] = paper["realtime_factor"]
     out["paper_step_us"] = paper["step_us"]
     if with_compile:

@@ -93,7 +93,25 @@ def simulate(scenario_name: str, params_file: str | None, model_file: str | None
                    f"{s['metabolic_energy_J']:.1f} J"
                    + (f", CoT {cot:.2f} J/(kg m)" if cot is not None else "")
                    + f"; {s['simulated_time_s'] / wall:.0f}x real time")
+        _echo_gait(result, model.total_mass)
         click.echo(f"results: {target}/summary.json, timeseries.csv")
+
+
+def _echo_gait(result, total_mass: float) -> None:
+    """A few gait metrics, when the run has complete gait cycles."""
+    from exogait.analysis.gait import analyse
+
+    table = {c: result.data[:, i] for i, c in enumerate(result.columns)}
+    g = analyse(table, total_mass, n_cycles=7)
+    if min(g.n_cycles.values()) < 1:
+        return
+    peaks = ", ".join(f"{m[2:]} {v[0]:.2f}" for m, v in g.peak_activation.items()
+                      if m.startswith("r_"))
+    click.echo(f"gait (last {g.n_cycles['r']} right cycles): cadence "
+               f"{g.cadence_steps_per_min:.1f} steps/min, stride {g.stride_length_m['r']:.2f} m "
+               f"in {g.stride_time_s['r']:.2f} s, stance {100 * g.stance_fraction['r']:.0f} %, "
+               f"peak interaction torque {g.peak_interaction_torque_Nm['r']:.1f} N m")
+    click.echo(f"peak activations (right): {peaks}")
 
 
 def _stderr_console():
@@ -174,6 +192,16 @@ def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, si
                  duration=duration, mode=mode, executor=executor, scheduler=scheduler,
                  resume_dir=resume_dir, quiet=quiet)
 
+
+def _register_commands() -> None:
+    from exogait.analysis.cli_figures import COMMANDS as figure_commands
+    from exogait.interop.cli_interop import COMMANDS as interop_commands
+
+    for c in [*figure_commands, *interop_commands]:
+        cli.add_command(c)
+
+
+_register_commands()
 
 if __name__ == "__main__":
     main()

@@ -1,0 +1,108 @@
+"""CLI commands for figures, animation and reports (registered by exogait.cli).
+
+``exogait plot RUN_DIR...``, ``exogait animate RUN_DIR``, ``exogait report RUN_DIR... --out
+report.html``. User mistakes raise :class:`exogait.errors.ExogaitError` (one line naming the
+path; the CLI prints it and exits with status 2).
+"""
+
+from __future__ import annotations
+
+import click
+
+_CYCLES = click.option("--cycles", "n_cycles", type=click.IntRange(1, 1000), default=7,
+                       show_default=True,
+                       help="Analyse the last N complete gait cycles of each leg.")
+_LABELS = click.option("--label", "labels", multiple=True,
+                       help="Condition name of each run, in order (repeat once per run; "
+                            "default: the scenario names, else the directory names).")
+
+
+@click.command(short_help="Draw the paper's Figs. 6-8 for one or more runs.")
+@click.argument("run_dirs", nargs=-1, required=True)
+@click.option("--out", "out_dir", default=None,
+              help="Output folder (default: RUN_DIR/figures of the first run).")
+@click.option("--format", "formats", default="png,svg", show_default=True,
+              help="Comma-separated formats: png, svg, pdf.")
+@click.option("--panels", is_flag=True,
+              help="Also write each Fig. 6 panel (B-G) as its own file.")
+@click.option("--dpi", type=click.FloatRange(20, 600), default=100, show_default=True,
+              help="Raster resolution.")
+@_CYCLES
+@_LABELS
+def plot(run_dirs, out_dir, formats, panels, dpi, n_cycles, labels) -> None:
+    """Draw Fig. 6 B-G for each run and, for several runs, Figs. 7-8.
+
+    Writes gait_<condition>.<fmt> per run (right-leg activations with stance shaded, muscle
+    forces / body weight, hip, knee, ankle torques, interaction torque, joint angles, GRF /
+    body weight of both legs, over the gait cycle: mean +- std), and for two or more runs
+    compare_activations.<fmt> (each muscle's activation per condition; peak bars with std
+    error bars) and compare_gait.<fmt> (all panels, conditions overlaid).
+    """
+    from exogait.analysis.figures import plot_runs
+
+    paths = plot_runs(run_dirs, out_dir, formats, list(labels) or None, n_cycles, panels, dpi)
+    for p in paths:
+        click.echo(str(p))
+
+
+@click.command(short_help="Animate a run (GIF; MP4 where ffmpeg exists).")
+@click.argument("run_dir")
+@click.option("--out", "out", default=None,
+              help="GIF file (default RUN_DIR/animation.gif); an MP4 of the same name goes "
+                   "beside it where ffmpeg exists.")
+@click.option("--fps", type=float, default=25.0, show_default=True,
+              help="Frames per second, 1-50 (rounded so a frame lasts whole 10 ms).")
+@click.option("--start", type=float, default=0.0, show_default=True,
+              help="First simulated second shown.")
+@click.option("--duration", type=float, default=None,
+              help="Simulated seconds shown (default: to the end of the run).")
+@click.option("--width", type=int, default=640, show_default=True, help="Width in pixels.")
+@click.option("--mp4/--no-mp4", "mp4", default=None,
+              help="Also write an MP4 (default: where ffmpeg is on PATH).")
+def animate(run_dir, out, fps, start, duration, width, mp4) -> None:
+    """Animate a run in real time: stick figure with exoskeleton, ground, GRF arrows, muscles
+    coloured by activation. Writes a GIF (and an MP4 where ffmpeg exists)."""
+    from exogait.analysis.animation import animate_run
+
+    res = animate_run(run_dir, out, fps=fps, start=start, duration=duration, width=width,
+                      mp4=mp4)
+    click.echo(f"{res.gif} ({res.frames} frames, {res.fps:g} fps, "
+               f"{res.start_s:.2f}-{res.end_s:.2f} s)")
+    if res.mp4 is not None:
+        click.echo(str(res.mp4))
+    if res.warning:
+        click.echo(f"exogait: warning: {res.warning}", err=True)
+
+
+@click.command(short_help="Write a self-contained HTML report of one or more runs.")
+@click.argument("run_dirs", nargs=-1, required=True)
+@click.option("--out", "out", required=True, help="The HTML file to write.")
+@click.option("--no-animation", is_flag=True, help="Leave out the animation.")
+@click.option("--no-figures", is_flag=True, help="Leave out the figures (tables only).")
+@click.option("--animation-duration", type=float, default=None,
+              help="Simulated seconds animated (default: the whole first run).")
+@click.option("--animation-width", type=int, default=480, show_default=True,
+              help="Animation width in pixels.")
+@click.option("--tolerance", type=float, default=0.02, show_default=True,
+              help="Relative change counted as 'same' in the comparison table.")
+@click.option("--quiet", is_flag=True, help="No progress messages.")
+@_CYCLES
+@_LABELS
+def report(run_dirs, out, no_animation, no_figures, animation_duration, animation_width, tolerance,
+           quiet, n_cycles, labels) -> None:
+    """Write one self-contained HTML report (summary, gait metrics, figures, animation; for
+    several runs a comparison with the first, with the direction of each change)."""
+    from exogait.analysis.report import write_report
+
+    def say(msg: str) -> None:
+        if not quiet:
+            click.echo(f"report: {msg}", err=True)
+
+    path = write_report(run_dirs, out, labels=list(labels) or None, n_cycles=n_cycles,
+                        animation=not no_animation, animation_duration=animation_duration,
+                        animation_width=animation_width, tolerance=tolerance,
+                        figures=not no_figures, progress=say)
+    click.echo(str(path))
+
+
+COMMANDS: list = [plot, animate, report]
