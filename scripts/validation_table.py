@@ -21,8 +21,6 @@ import argparse
 import math
 from pathlib import Path
 
-import numpy as np
-
 from exogait.analysis.gait import analyse
 from exogait.model.loader import MUSCLES, load_model
 from exogait.scenario import load_scenario
@@ -112,7 +110,6 @@ def main() -> None:
           "step length (see the script's docstring)."]
     Path(args.out).write_text("\n".join(L) + "\n")
     print("\n".join(L))
-    del np
 
 
 if __name__ == "__main__":
