@@ -179,10 +179,12 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
 @click.option("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT.")
 @click.option("--resume", "resume_dir", default=None,
               help="Continue the run in this directory from its last checkpoint.")
+@click.option("--weight", multiple=True, metavar="NAME=VALUE",
+              help="Override a weight of J2 (vel, angle, grf, effort, knee); repeatable.")
 @click.option("--quiet", is_flag=True)
 def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
              max_generations, seed, start_step, duration, mode, executor, scheduler,
-             resume_dir, quiet) -> None:
+             resume_dir, quiet, weight) -> None:
     """Optimise the 29 reflex parameters with the paper's two-step CMA-ES."""
     from exogait.optimize.cli_support import run_optimize
 
@@ -190,7 +192,7 @@ def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, si
                  out_dir=out_dir, workers=workers, popsize=popsize, sigma=sigma,
                  max_generations=max_generations, seed=seed, start_step=start_step,
                  duration=duration, mode=mode, executor=executor, scheduler=scheduler,
-                 resume_dir=resume_dir, quiet=quiet)
+                 resume_dir=resume_dir, quiet=quiet, weight=weight)
 
 
 def _register_commands() -> None:

@@ -142,6 +142,15 @@ def _limit_torque(q, dq, lim):
 
 
 @njit(cache=True)
+def _skeleton(P, W, q, v):
+    """Segment kinematics, D(q) and h = C q' + G into W."""
+    kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
+               W.origin_vel, W.origin_acc_b)
+    mass_matrix_bias(P.parent, P.coord, P.com, P.mass, P.inertia, P.gravity, W.theta, W.omega,
+                     W.origin, W.origin_acc_b, W.D, W.h, W.cols)
+
+
+@njit(cache=True)
 def forces(P, W, y, cable_force, slope):
     """Evaluate all forces at state ``y`` except the interaction; fills W (see module doc).
 
@@ -150,10 +159,7 @@ def forces(P, W, y, cable_force, slope):
     """
     q = y[IQ:IV]
     v = y[IV:ILM]
-    kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
-               W.origin_vel, W.origin_acc_b)
-    mass_matrix_bias(P.parent, P.coord, P.com, P.mass, P.inertia, P.gravity, W.theta, W.omega,
-                     W.origin, W.origin_acc_b, W.D, W.h, W.cols)
+    _skeleton(P, W, q, v)
     path_lengths(P.path_start, P.path_seg, P.path_xy, P.path_z, P.parent, P.coord, W.theta,
                  W.origin, v, W.lmt, W.dlmt, W.grad, W.pts)
     Q = W.Q
@@ -359,10 +365,7 @@ def interaction_half_step(P, W, y, tau):
     """
     q = y[IQ:IV]
     v = y[IV:ILM]
-    kinematics(P.parent, P.coord, P.joint_offset, q, v, W.theta, W.omega, W.origin,
-               W.origin_vel, W.origin_acc_b)
-    mass_matrix_bias(P.parent, P.coord, P.com, P.mass, P.inertia, P.gravity, W.theta, W.omega,
-                     W.origin, W.origin_acc_b, W.D, W.h, W.cols)
+    _skeleton(P, W, q, v)
     A = W.A
     for i in range(N_DOF):
         s = 0.0

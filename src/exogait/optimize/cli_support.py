@@ -39,14 +39,28 @@ def _new_config(scenario_name: str | None, init_file: str | None, model_file: st
     src = resolve_params_path(init_file) if init_file else resolve_params_path(
         scen.params_source)
     w0 = params_to_array(read_params(src))
+    from exogait.optimize.objective import WEIGHTS
+
+    weights = dict(WEIGHTS)
+    for item in kw.pop("weight", None) or ():
+        name, sep, val = item.partition("=")
+        try:
+            v = float(val)
+        except ValueError:
+            v = float("nan")
+        if not sep or name not in WEIGHTS or not (v >= 0 and v < float("inf")):
+            raise ExogaitError(f"--weight {item!r}: expected NAME=VALUE with NAME one of "
+                               f"{', '.join(WEIGHTS)} and a finite VALUE >= 0")
+        weights[name] = v
     vals = {k: (kw[k] if kw.get(k) is not None else DEFAULTS.get(k)) for k in kw}
     return OptimizeConfig(scenario=str(Path(scen.source).resolve()), model=model_path,
-                          init_params=w0.tolist(), init_source=str(src), **vals)
+                          init_params=w0.tolist(), init_source=str(src), weights=weights,
+                          **vals)
 
 
 def run_optimize(*, scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
                  max_generations, seed, start_step, duration, mode, executor, scheduler,
-                 resume_dir, quiet) -> None:
+                 resume_dir, quiet, weight=()) -> None:
     if resume_dir is not None:
         out = Path(resume_dir)
         overrides = {"max_generations": max_generations, "workers": workers,
@@ -62,7 +76,7 @@ def run_optimize(*, scenario_name, init_file, model_file, out_dir, workers, pops
         cfg = _new_config(scenario_name, init_file, model_file, popsize=popsize, sigma=sigma,
                           max_generations=max_generations, seed=seed, start_step=start_step,
                           duration=duration, mode=mode, workers=workers or 0,
-                          executor=executor, scheduler=scheduler)
+                          executor=executor, scheduler=scheduler, weight=weight)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as e:

@@ -44,7 +44,7 @@ def evaluate_job(job: dict[str, Any]) -> dict[str, Any]:
     except (FloatingPointError, ValueError, ZeroDivisionError) as e:
         return {"J1": FAIL_PENALTY, "J2": FAIL_PENALTY, "failed": True, "error": str(e)}
     ev = evaluate_summary(res.summary, res.objective_sums, scenario.slope,
-                          scenario.target_speed, model.total_mass)
+                          scenario.target_speed, model.total_mass, job.get("weights"))
     return ev.as_dict()
 
 

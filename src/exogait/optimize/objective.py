@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 PSI_M = 10.0
-WEIGHTS = {"vel": 100.0, "angle": 0.1, "grf": 10.0, "effort": 0.1, "knee": 0.1}
+WEIGHTS = {"vel": 100.0, "angle": 0.1, "grf": 10.0, "effort": 0.1, "knee": 1.0}
 FAIL_PENALTY = 1.0e4
 
 
@@ -55,8 +55,15 @@ class Evaluation:
 
 
 def evaluate_summary(summary: dict[str, Any], sums: dict[str, float], slope: float,
-                     target_speed: float, total_mass: float) -> Evaluation:
-    """J1, J2 and the terms of J2 from a simulation's summary and objective sums."""
+                     target_speed: float, total_mass: float,
+                     weights: dict[str, float] | None = None) -> Evaluation:
+    """J1, J2 and the terms of J2 from a simulation's summary and objective sums.
+
+    ``weights`` overrides entries of :data:`WEIGHTS` (keys vel, angle, grf, effort, knee).
+    """
+    w = dict(WEIGHTS)
+    if weights:
+        w.update(weights)
     failed = summary["stop_reason"].startswith(("non-finite", "singular"))
     fell = bool(summary["fell"])
     steps = max(int(sums["steps"]), 1)
@@ -73,8 +80,8 @@ def evaluate_summary(summary: dict[str, Any], sums: dict[str, float], slope: flo
     j_eff = sums["metabolic_energy_J"] / (total_mass * dist) if dist > 0.1 else \
         sums["metabolic_energy_J"] / (total_mass * 0.1)
     j_knee = sums.get("knee_limit_excess_sum_Nm", 0.0) / steps
-    j2 = (WEIGHTS["vel"] * j_vel + WEIGHTS["angle"] * j_angle + WEIGHTS["grf"] * j_grf
-          + WEIGHTS["effort"] * j_eff + WEIGHTS["knee"] * j_knee)
+    j2 = (w["vel"] * j_vel + w["angle"] * j_angle + w["grf"] * j_grf + w["effort"] * j_eff
+          + w["knee"] * j_knee)
     del target_speed  # already in the velocity sums
     return Evaluation(j1, j2, j_vel, j_angle, j_grf, j_eff, j_knee, dist,
                       float(summary["simulated_time_s"]), fell, False)

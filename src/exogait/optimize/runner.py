@@ -61,6 +61,8 @@ class OptimizeConfig:
     #: elitist CMA-ES in step 2 (keeps the best particle in the population), so a rare
     #: non-falling particle is not lost to the flat fall penalty of J2
     elitist_step2: bool = True
+    #: weights of J2's terms (exogait.optimize.objective.WEIGHTS with overrides)
+    weights: dict[str, float] | None = None
 
 
 @dataclass
@@ -164,7 +166,7 @@ class Optimizer:
     def jobs(self, xs: list[np.ndarray]) -> list[dict[str, Any]]:
         return [{"model": self.cfg.model, "scenario": self.cfg.scenario,
                  "params": space.to_params(x, self.w0).tolist(), "duration": self.cfg.duration,
-                 "mode": self.cfg.mode} for x in xs]
+                 "mode": self.cfg.mode, "weights": self.cfg.weights} for x in xs]
 
     def generation(self) -> dict[str, Any]:
         """Ask, evaluate, tell; returns the history row."""
