@@ -159,7 +159,7 @@ def _exo_forces(exo_cfg, exo_state, phases_before, phases, t, cable):
 
 
 @njit(cache=True)
-def _record(P, W, y, exc, phases, loads, t, com, row, met):
+def _record(P, W, y, exc, cable, phases, loads, t, com, row, met):
     deg = 180.0 / np.pi
     c = 0
     row[c] = t
@@ -186,7 +186,7 @@ def _record(P, W, y, exc, phases, loads, t, com, row, met):
         row[c] = -W.tau_limit[side]
         row[c + 1] = y[IQ + je] * deg
         row[c + 2] = (y[IQ + je] - y[IQ + jh]) * deg
-        row[c + 3] = -W.tau_cable[side] / W.cable_arm[side] if W.cable_arm[side] != 0.0 else 0.0
+        row[c + 3] = min(max(cable[side], 0.0), P.cable_max)
         row[c + 4] = W.tau_cable[side]
         row[c + 5] = W.tau_int[side]
         row[c + 6] = phases[side]
@@ -304,7 +304,7 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
             com[1] = yc
             com[2] = vx
             com[3] = vy
-            _record(P, W, y, exc, phases, loads, t, com, rec[ints[INT_ROW]], met)
+            _record(P, W, y, exc, cable, phases, loads, t, com, rec[ints[INT_ROW]], met)
             ints[INT_ROW] += 1
         if height < cfg[CFG_FALL_HEIGHT] * acc[ACC_COM_HEIGHT0]:
             return STATUS_FELL

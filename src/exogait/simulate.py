@@ -195,6 +195,8 @@ def _min_clearance(P, W, y, slope) -> float:
 def _first_excitations(model: Model, scenario: Scenario, params: np.ndarray,
                        y: np.ndarray) -> np.ndarray:
     sim = _Sim(model, scenario, params, "fast", record=False)
+    sim.python_exo = None  # excitations do not depend on the cable; keep user code out of it
+    sim.exo_cfg[:] = 0.0
     sim.y[:] = y
     sim.advance(1)
     return sim.exc.copy()

@@ -28,7 +28,8 @@ cable forces (N, right and left; clipped to [0, max_force] of the model):
             return self.force, self.force
 
 Python controllers run the compiled loop one control step at a time, so they are slower than the
-built-in ones.
+built-in ones. They see the sensors and gait phases of the previous control step (5 ms earlier;
+zeros and the initial phases at t = 0), as a real controller acting on its last measurement.
 """
 
 from __future__ import annotations
