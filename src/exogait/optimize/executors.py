@@ -15,6 +15,7 @@ or the number of workers. Each job is a full, deterministic simulation.
 from __future__ import annotations
 
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -48,6 +49,11 @@ def evaluate_job(job: dict[str, Any]) -> dict[str, Any]:
     return ev.as_dict()
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which checkpoints and shuts the pool down."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalExecutor:
     """A pool of worker processes on this machine."""
 
@@ -57,7 +63,8 @@ class LocalExecutor:
 
     def _get(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             initializer=_ignore_sigint)
         return self._pool
 
     def map(self, jobs: list[dict[str, Any]]) -> list[dict[str, Any]]:
