@@ -14,10 +14,11 @@ Step 2 (eq. 35): J2 = w_vel J_vel + w_angle J_angle + w_GRF J_GRF + w_effort J_e
 * J_effort = E_met / (m x_COM(T)) (eq. 39): metabolic energy per kg and metre, J/(kg m).
 
 Added to J2 (our decision; weight 0 gives the paper's J2 exactly): w_knee J_knee with
-J_knee = (1/T) sum_t sum_legs max(|tau_knee_limit| - 5 N m, 0), w_knee = 1.0 (0.1 left the knee 1 deg past the limit at heel strike). The paper's J2 has
+J_knee = (1/T) sum_t sum_legs max(|tau_knee_limit| - 5 N m, 0), w_knee = 1.0. The paper's J2 has
 no knee term, and with the reference model's soft knee limit (2 N m/deg, NOTES 8) the optimiser
-otherwise finds gaits that hyperextend the knee by 30 deg and more, leaning on the limit spring.
-SCONE's gait measure for this model penalises the knee-limit torque the same way
+otherwise finds gaits that hyperextend the knee by 30 deg and more, leaning on the limit spring;
+w_knee = 0.1 still left the knee 1 deg past the limit at heel strike. SCONE's gait measure for
+this model penalises the knee-limit torque the same way
 (MeasureGait10Grf: threshold 5 N m, absolute penalty).
 
 A simulation that fails (non-finite state or a singular system) gets ``FAIL_PENALTY``.
