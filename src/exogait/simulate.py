@@ -354,6 +354,7 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
         "exoskeleton_options": scenario.exo.options,
         "neural_delays_s": list(scenario.delays),
         "exogait_version": __version__,
+        "versions": _versions(),
         "phase_names": list(PHASE_NAMES),
     }
     sums = {
@@ -367,6 +368,15 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
         "x_com_end_m": x_end,
     }
     return SimResult(column_names(), data, summary, sim.y.copy(), sums)
+
+
+def _versions() -> dict[str, str]:
+    import platform
+
+    import numba
+
+    return {"exogait": __version__, "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__}
 
 
 def _final_com_x(sim: _Sim) -> float:
