@@ -104,3 +104,43 @@ def test_dask_matches_local_pool(tmp_path):
                      scheduler=cluster.scheduler_address, **kw)
     assert j_columns(history(dask_dir)) == j_columns(history(local))
     assert (dask_dir / "best.params").read_text() == (local / "best.params").read_text()
+
+
+def _dying_job(job):
+    """Worker function for the test below: kills its worker process once, then evaluates."""
+    import os
+
+    from exogait.optimize import executors
+
+    marker = job.get("die_marker")
+    if marker and not os.path.exists(marker):
+        with open(marker, "w") as f:
+            f.write("died")
+        os._exit(1)
+    job = {k: v for k, v in job.items() if k != "die_marker"}
+    return executors._real_evaluate_job(job)
+
+
+def test_a_worker_lost_mid_generation_does_not_lose_it(tmp_path, monkeypatch):
+    from exogait.model.loader import default_model_path
+    from exogait.optimize import executors
+    from exogait.scenario import load_scenario
+    from exogait.simulate import load_params
+
+    scen = load_scenario("flat-1.0")
+    w, _ = load_params(None, scen)
+    jobs = [{"model": str(default_model_path()), "scenario": scen.source,
+             "params": (w * (1 + 0.01 * k)).tolist(), "duration": 0.3, "mode": "fast",
+             "weights": None} for k in range(4)]
+    expected = executors.LocalExecutor(1).map(jobs)
+    monkeypatch.setattr(executors, "_real_evaluate_job", executors.evaluate_job, raising=False)
+    monkeypatch.setattr(executors, "evaluate_job", _dying_job)
+    marker = tmp_path / "died"
+    jobs[2] = dict(jobs[2], die_marker=str(marker))
+    ex = executors.LocalExecutor(2)
+    try:
+        got = ex.map(jobs)
+    finally:
+        ex.close()
+    assert marker.exists(), "the worker must really have died"
+    assert got == expected
