@@ -37,7 +37,7 @@ from exogait.muscle.curves import (
 RTOL = 1e-6
 REF_FLOOR = 1e-3  # below this |reference| the criterion is absolute: RTOL * REF_FLOOR = 1e-9
 
-H0914M = Path("/work/shared/reference/h0914/H0914M_osim4.osim")
+H0914M = Path(__file__).resolve().parents[2] / "shared/reference/h0914/H0914M_osim4.osim"
 
 # Sampling range per curve: the spline's domain plus a margin into both linear extrapolations.
 SAMPLE_RANGE = {
