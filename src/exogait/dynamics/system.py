@@ -48,7 +48,7 @@ from exogait.dynamics.skeleton import (
 from exogait.model.loader import ANKLE, EXO, HIP, KNEE, N_DOF, N_MUS, Model
 from exogait.muscle.activation import activation_rate
 from exogait.muscle.curves import curve_value
-from exogait.muscle.hill import min_fiber_length, muscle_state
+from exogait.muscle.hill import min_fiber_length, muscle_state_pre
 from exogait.muscle.paths import path_lengths
 
 NY = 2 * N_DOF + 2 * N_MUS
@@ -58,7 +58,7 @@ N_MUS_OUT = 11
 Params = namedtuple("Params", [
     "parent", "coord", "joint_offset", "com", "mass", "inertia", "gravity",
     "path_start", "path_seg", "path_xy", "path_z",
-    "f_opt", "l_opt", "l_slack", "alpha_opt", "v_max", "l_min", "beta",
+    "f_opt", "l_opt", "l_slack", "alpha_opt", "v_max", "l_min", "pen_height", "beta",
     "tau_act", "tau_deact", "a_min",
     "curve_afl", "curve_fv", "curve_pfl", "curve_tfl", "fv_max",
     "sphere_seg", "sphere_center", "sphere_radius", "contact",
@@ -84,7 +84,8 @@ def make_params(model: Model) -> Params:
         com=model.com, mass=model.mass, inertia=model.inertia, gravity=model.gravity,
         path_start=model.path_start, path_seg=model.path_seg, path_xy=model.path_xy,
         path_z=model.path_z, f_opt=model.f_opt, l_opt=model.l_opt, l_slack=model.l_slack,
-        alpha_opt=model.alpha_opt, v_max=model.v_max, l_min=l_min, beta=model.fiber_damping,
+        alpha_opt=model.alpha_opt, v_max=model.v_max, l_min=l_min,
+        pen_height=model.l_opt * np.sin(model.alpha_opt), beta=model.fiber_damping,
         tau_act=model.tau_act, tau_deact=model.tau_deact, a_min=model.a_min,
         curve_afl=model.table_afl, curve_fv=model.table_fv, curve_pfl=model.table_pfl,
         curve_tfl=model.table_tfl, fv_max=fv_max,
@@ -166,9 +167,9 @@ def forces(P, W, y, cable_force, slope):
     Q[:] = 0.0
     for m in range(N_MUS):
         lm = y[ILM + m]
-        muscle_state(y[IA + m], lm, W.lmt[m], P.f_opt[m], P.l_opt[m], P.l_slack[m],
-                     P.alpha_opt[m], P.beta, P.curve_afl, P.curve_fv, P.curve_pfl, P.curve_tfl,
-                     P.fv_max, W.vguess[m], W.mus[m])
+        muscle_state_pre(y[IA + m], lm, W.lmt[m], P.f_opt[m], P.l_opt[m], P.l_slack[m],
+                         P.pen_height[m], P.l_min[m], P.beta, P.curve_afl, P.curve_fv,
+                         P.curve_pfl, P.curve_tfl, P.fv_max, W.vguess[m], W.mus[m])
         W.vguess[m] = W.mus[m, 1]
         ft = W.mus[m, 0]
         for j in range(N_DOF):

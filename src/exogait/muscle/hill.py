@@ -96,10 +96,20 @@ def muscle_state(a, l_m, l_mt, f_opt, l_opt, l_s, alpha_opt, beta, curve_afl, cu
     [5] total fibre force F_M (eq. 17, N), [6] f_L, [7] f_V, [8] f_PE, [9] Newton iterations
     (negative: no convergence), [10] the fibre length used (after the floor), m.
     """
-    lmin = min_fiber_length(l_opt, alpha_opt)
+    muscle_state_pre(a, l_m, l_mt, f_opt, l_opt, l_s, l_opt * np.sin(alpha_opt),
+                     min_fiber_length(l_opt, alpha_opt), beta, curve_afl, curve_fv, curve_pfl,
+                     curve_tfl, fv_max, v_guess, out)
+
+
+@njit(cache=True)
+def muscle_state_pre(a, l_m, l_mt, f_opt, l_opt, l_s, hgt, lmin, beta, curve_afl, curve_fv,
+                     curve_pfl, curve_tfl, fv_max, v_guess, out):
+    """:func:`muscle_state` with the per-muscle constants precomputed (the simulation step).
+
+    hgt = l_opt sin(alpha_opt) (eq. 16), lmin = :func:`min_fiber_length`.
+    """
     if l_m < lmin:
         l_m = lmin
-    hgt = l_opt * np.sin(alpha_opt)
     sa = hgt / l_m
     ca = np.sqrt(1.0 - sa * sa)
     l_t = l_mt - l_m * ca
