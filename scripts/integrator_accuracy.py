@@ -142,9 +142,9 @@ def fixed_input_check(model, scenario, params, t_end=0.01):
     ytmp, k1, k2, k3, k4 = (np.zeros(NY) for _ in range(5))
     for h in (5e-4, 1e-4, 1e-5):
         y = y0.copy()
-        for i in range(int(round(t_end / h))):
+        for _ in range(int(round(t_end / h))):
             forces(P, W, y, cable, slope)
-            rk4_step(P, W, y, exc, cable, slope, h, i == 0, ytmp, k1, k2, k3, k4)
+            rk4_step(P, W, y, exc, cable, slope, h, ytmp, k1, k2, k3, k4)
         line(f"paper rk4_step h={h * 1e3:g} ms", y)
     for h in (1e-3, 1e-4, 1e-5, 1e-6):
         y = y0.copy()

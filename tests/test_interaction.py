@@ -112,7 +112,7 @@ def paper_rk4(P, W, y, h, n):
     out = [phi(y)]
     for _ in range(n):
         forces(P, W, y, NO_CABLE, 0.0)
-        assert rk4_step(P, W, y, EXC, NO_CABLE, 0.0, h, True, ytmp, k1, k2, k3, k4)
+        assert rk4_step(P, W, y, EXC, NO_CABLE, 0.0, h, ytmp, k1, k2, k3, k4)
         out.append(phi(y))
     return y, np.array(out)
 

@@ -319,7 +319,7 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
                 if not semi_implicit_step(P, W, y, h):
                     return STATUS_SINGULAR
             else:
-                if not rk4_step(P, W, y, exc, cable, slope, h, sub == 0, ytmp, k1, k2, k3, k4):
+                if not rk4_step(P, W, y, exc, cable, slope, h, ytmp, k1, k2, k3, k4):
                     return STATUS_SINGULAR
         ints[INT_STEP] = step + 1
     return STATUS_DONE

@@ -18,8 +18,9 @@ cable, leaving ``W.D`` and ``W.rhs = Q - h``. The steppers then:
   consistent for any such coefficients; the implicit part removes the step-size limit of stiff
   friction near zero slip (F_N (mu_d + 2 (mu_s - mu_d)) / v_t).
 * ``rk4_step`` (paper mode, NOTES 22): classical RK4 on everything but the interaction, which is
-  applied as an implicit-Euler half step before and after (Strang splitting), because an explicit
-  step of the stiff coupling is unstable at 0.5 ms (NOTES 9).
+  applied as an implicit-Euler half step before and after (a symmetric splitting, first order
+  because the kicks are implicit Euler), since an explicit step of the stiff coupling is
+  unstable at 0.5 ms (NOTES 9).
 """
 
 from __future__ import annotations
@@ -388,11 +389,12 @@ def interaction_half_step(P, W, y, tau):
 
 
 @njit(cache=True)
-def rk4_step(P, W, y, exc, cable_force, slope, h, k1_ready, ytmp, k1, k2, k3, k4):
+def rk4_step(P, W, y, exc, cable_force, slope, h, ytmp, k1, k2, k3, k4):
     """Paper mode: interaction half step, RK4 on the rest, interaction half step.
 
-    ``k1_ready``: W holds :func:`forces` at y already (from the control step), so k1 reuses it
-    unless the first half step moved the state (it always does when k_int or d_int > 0).
+    The half steps are implicit-Euler velocity kicks (:func:`interaction_half_step`), so the
+    splitting is first order in h; the state after the first kick differs from the one the
+    control step evaluated, so k1 is evaluated anew.
     """
     ok = interaction_half_step(P, W, y, 0.5 * h)
     derivative(P, W, y, exc, cable_force, slope, False, k1)
