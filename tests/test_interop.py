@@ -25,8 +25,11 @@ from exogait.errors import ExogaitError
 from exogait.interop import experiment as ex
 from exogait.interop._io import read_csv_columns
 from exogait.interop.cli_interop import example_experiment_dir
-from exogait.interop.opensim_export import COORDINATE_MAP, OSIM_MUSCLE, export_opensim
-from exogait.model.loader import MUSCLES, SIDES
+from exogait.interop.opensim_export import COORDINATE_MAP, export_opensim
+from exogait.model.loader import MUSCLES, SIDES, load_model
+
+#: OpenSim names from the model file (the export's single source); OpenSim must find them
+OSIM_MUSCLE = dict(zip(MUSCLES, load_model().reference_names, strict=True))
 
 OSIM_FILE = Path(__file__).resolve().parents[2] / "shared/reference/h0914/H0914M_osim4.osim"
 EXAMPLE = example_experiment_dir()

@@ -137,14 +137,12 @@ def _leg_loads(P, W, body_weight, loads, foot_s):
 
 
 @njit(cache=True)
-def _exo_forces(exo_cfg, exo_state, phases_before, phases, t, cable):
+def _exo_forces(exo_cfg, exo_state, strikes, t, cable):
     mode = int(exo_cfg[0])
     if mode == EXO_EXTERNAL:
         return
     for side in range(2):
-        # heel strike: entering early stance from a swing phase
-        if phases[side] == EARLY_STANCE and (phases_before[side] == LANDING
-                                             or phases_before[side] == EARLY_SWING):
+        if strikes[side]:
             if exo_state[side] >= 0.0:
                 exo_state[2 + side] = t - exo_state[side]
             exo_state[side] = t
@@ -224,6 +222,7 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
     loads = np.zeros(2)
     foot_s = np.zeros(2)
     before = np.zeros(2, dtype=np.int64)
+    strikes = np.zeros(2, dtype=np.bool_)
     met = np.zeros(14)
     com = np.zeros(4)
     ytmp = np.zeros(NY)
@@ -257,16 +256,17 @@ def run(P, W, y, w, phases, hist, delays, exc, cable, exo_cfg, exo_state, sens, 
             else:
                 phases[side] = update_phase(before[side], loads[side] > thr, loads[o] > thr,
                                             foot_s[side], foot_s[o])
-        # gait monitor: heel strike = entering early stance from a swing phase
+        # heel strike = entering early stance from a swing phase (gait monitor and exo)
         stalled = False
         for side in range(2):
-            if phases[side] == EARLY_STANCE and (before[side] == LANDING
-                                                 or before[side] == EARLY_SWING):
+            strikes[side] = phases[side] == EARLY_STANCE and (before[side] == LANDING
+                                                             or before[side] == EARLY_SWING)
+            if strikes[side]:
                 acc[ACC_LAST_STRIKE_R + side] = t
             if t - acc[ACC_LAST_STRIKE_R + side] > cfg[CFG_MAX_STEP_INTERVAL]:
                 stalled = True
         excitations(w, phases, hist, ints[INT_HEAD], delays, exc)
-        _exo_forces(exo_cfg, exo_state, before, phases, t, cable)
+        _exo_forces(exo_cfg, exo_state, strikes, t, cable)
         # the cable force changed: refresh its generalised force without a full re-evaluation
         for side in range(2):
             je = P.exo_idx[side]

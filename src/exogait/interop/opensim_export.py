@@ -40,18 +40,7 @@ import numpy as np
 from exogait import __version__
 from exogait.errors import ExogaitError
 from exogait.interop._io import atomic_write_text, read_run_table, require_columns
-from exogait.model.loader import MUSCLES, SIDES
-
-#: paper muscle name -> OpenSim base name (side suffix ``_r``/``_l`` added)
-OSIM_MUSCLE = {
-    "TA": "tib_ant",
-    "SOL": "soleus",
-    "GAS": "gastroc",
-    "FEM": "vasti",
-    "HAM": "hamstrings",
-    "GLU": "glut_max",
-    "ILI": "iliopsoas",
-}
+from exogait.model.loader import MUSCLES, SIDES, load_model
 
 #: OpenSim coordinate -> (exogait column, sign, is_rotation), in the .mot column order
 COORDINATE_MAP: dict[str, tuple[str, float, bool]] = {
@@ -69,17 +58,17 @@ MUSCLE_QUANTITIES = {"excitation": "excitation", "activation": "activation",
                      "force_N": "tendon_force"}
 
 
-def osim_muscle_name(side: str, muscle: str) -> str:
-    """OpenSim muscle name of exogait muscle ``muscle`` (paper name) on ``side`` ('r'/'l')."""
-    return f"{OSIM_MUSCLE[muscle]}_{side}"
+def muscle_columns(reference_names: tuple[str, ...]) -> list[tuple[str, str]]:
+    """(exogait column, OpenSim column) pairs of the muscle file, in file order.
 
-
-def muscle_columns() -> list[tuple[str, str]]:
-    """(exogait column, OpenSim column) pairs of the muscle file, in file order."""
+    ``reference_names``: the model's OpenSim base name of each muscle (``Model.reference_names``,
+    MUSCLES order; the side suffix ``_r``/``_l`` is added).
+    """
+    ref = dict(zip(MUSCLES, reference_names, strict=True))
     out = []
     for s in SIDES:
         for m in MUSCLES:
-            path = f"/forceset/{osim_muscle_name(s, m)}"
+            path = f"/forceset/{ref[m]}_{s}"
             for q, oq in MUSCLE_QUANTITIES.items():
                 out.append((f"{s}_{m}_{q}", f"{path}/{oq}"))
     return out
@@ -104,9 +93,10 @@ def coordinates_table(table: dict[str, np.ndarray]) -> tuple[list[str], np.ndarr
     return ["time", *COORDINATE_MAP], np.column_stack(cols)
 
 
-def muscles_table(table: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
+def muscles_table(table: dict[str, np.ndarray],
+                  reference_names: tuple[str, ...]) -> tuple[list[str], np.ndarray]:
     """OpenSim muscle columns (excitation, activation, tendon force) from a run table."""
-    pairs = muscle_columns()
+    pairs = muscle_columns(reference_names)
     data = np.column_stack([table["time_s"]] + [np.asarray(table[c], dtype=float)
                                                 for c, _ in pairs])
     return ["time"] + [o for _, o in pairs], data
@@ -164,8 +154,10 @@ def export_opensim(run_dir: str | Path, out_dir: str | Path,
     ExportResult
     """
     csv_path, table = read_run_table(run_dir)
+    model_file = Path(run_dir) / "model.toml"
+    names = load_model(model_file if model_file.exists() else None).reference_names
     require_columns(table, [c for c, _, _ in COORDINATE_MAP.values()], csv_path)
-    require_columns(table, [c for c, _ in muscle_columns()], csv_path)
+    require_columns(table, [c for c, _ in muscle_columns(names)], csv_path)
     stem = name if name is not None else Path(run_dir).resolve().name
     if not stem or "/" in stem or "\\" in stem or stem in (".", ".."):
         raise ExogaitError(f"--name: not a usable file name: {stem!r}")
@@ -177,7 +169,7 @@ def export_opensim(run_dir: str | Path, out_dir: str | Path,
     mot = atomic_write_text(out / f"{stem}.mot",
                             storage_text(stem, labels, data, True,
                                          src + "\nmodel: H0914M_osim4.osim coordinates"))
-    labels, data = muscles_table(table)
+    labels, data = muscles_table(table, names)
     sto = atomic_write_text(out / f"{stem}.sto",
                             storage_text(f"{stem}_muscles", labels, data, False, src))
     return ExportResult(mot, sto, data.shape[0])

@@ -116,6 +116,8 @@ class Model:
     # exoskeleton cable: motor, attachment (UB frame, absolute), anchor (exo thigh frame)
     cable: np.ndarray  # float64[3, 2]
     cable_max_force: float
+    #: the reference (OpenSim) model's base name of each muscle, MUSCLES order (e.g. "soleus")
+    reference_names: tuple[str, ...]
     raw: dict[str, Any] = field(repr=False, compare=False)
 
     @property
@@ -335,6 +337,8 @@ def _build(d: dict, fname: str, source: str, sha: str) -> Model:
     body_seg = {"upper_body": (0, 0), "thigh": SEG_THIGH, "shank": SEG_SHANK, "foot": SEG_FOOT}
     body_z = {"upper_body": 0.0, "thigh": hip_z, "shank": hip_z, "foot": hip_z - jic_z}
     f_opt, l_opt, l_s, alpha, fst = (np.zeros(N_MUS) for _ in range(5))
+    ref_names = tuple(r.string(by_name[nm][1], "reference_name", f"muscle[{by_name[nm][0]}]")
+                      for nm in MUSCLES)
     starts, segs, xys, zs = [0], [], [], []
     for side in range(2):
         zsign = 1.0 if side == 0 else -1.0
@@ -435,7 +439,8 @@ def _build(d: dict, fname: str, source: str, sha: str) -> Model:
         human_mass=human_ub + 2 * (m_th + m_sh + m_ft),
         thigh_length=float(np.hypot(*knee)), shank_length=float(np.hypot(*ankle)),
         fiber_damping=beta, tau_act=tau_a, tau_deact=tau_d, a_min=a_min,
-        k_int=k_int, d_int=d_int, cable_max_force=cable_max, raw=d, **arrays,
+        k_int=k_int, d_int=d_int, cable_max_force=cable_max, reference_names=ref_names, raw=d,
+        **arrays,
     )
 
 
