@@ -46,7 +46,8 @@ LABELS = {
     "ankle_plantarflexion_at_toe_off_deg": "ankle plantarflexion at toe-off (deg)",
     "grf_first_peak_bw": "vertical GRF, first peak (BW)",
     "grf_second_peak_bw": "vertical GRF, second peak (BW)",
-    "grf_min_before_first_peak_bw": "vertical GRF, lowest before the first peak (BW)",
+    "grf_min_before_first_peak_bw":
+        "vertical GRF, lowest between reaching 0.5 BW and the first peak (BW)",
     "grf_trough_below_both_peaks": "vertical GRF, mid-stance trough (BW)",
     "saturated_percent_of_cycle": "time of a muscle at activation >= 0.99 (% cycle)",
     "cadence_steps_per_min": "cadence (steps/min)",
@@ -167,7 +168,9 @@ def main() -> None:
     L.append("| mean COM speed (m/s) | target +- 0.05 | "
              + " | ".join(speed_cell(n) for n in rows) + " |")
     L += ["", "Verdicts in parentheses: the targets are for flat ground; uphill they are shown "
-          "for information.", "", "## Joint angles against adults (Fukuchi et al. 2018)", "",
+          "for information. What was tried for the targets missed, and what we believe blocks "
+          "them: `optimizations/README.md` (\"What is still missed\").", "",
+          "## Joint angles against adults (Fukuchi et al. 2018)", "",
           f"R and RMS error of the cycle-averaged angle; target RMS <= {RMS_TARGET_DEG:g} deg "
           "on flat ground.", "",
           "| scenario | hip R | hip RMS (deg) | knee R | knee RMS (deg) | ankle R | "

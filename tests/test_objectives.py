@@ -57,6 +57,7 @@ DEG = math.pi / 180.0
     ("ankle_angle", -10 * DEG, 10 * DEG, True),
     ("speed_error", -0.05, 0.05, True),
     ("grf_normal", 0.0, 1.0, True),
+    ("grf_rate", 0.0, 10.0, True),
     ("knee_limit_torque", 0.0, 2.0, False),
     ("max_activation", 0.0, 0.3, True),
 ])
@@ -90,6 +91,10 @@ def test_each_range_measure_against_the_time_series(model, scenario, quantity, l
             elif quantity == "grf_normal":
                 x = (ts[f"{s}_heel_grf_normal_N"] + ts[f"{s}_toe_grf_normal_N"]) \
                     / sim.model.body_weight
+            elif quantity == "grf_rate":  # BW/s between control steps; none at step 0
+                f = (ts[f"{s}_heel_grf_normal_N"] + ts[f"{s}_toe_grf_normal_N"]) \
+                    / sim.model.body_weight
+                x = np.abs(np.diff(f, prepend=f[0])) / sim.model.dt_control
             else:
                 x = np.abs(ts[f"{s}_knee_limit_torque_Nm"])
             per = per + _excess(x, lo, hi, squared)

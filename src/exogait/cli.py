@@ -214,12 +214,16 @@ def _stderr_console():
 @cli.command()
 def objectives() -> None:
     """List the shipped objective files."""
+    from exogait.core.layout import QUANTITY_TABLE
     from exogait.optimize.objectives import list_objectives, load_objective
 
     for name in list_objectives():
         o = load_objective(name)
         click.echo(f"{name:12s} {o.description} ({len(o.terms)} terms, "
                    f"{len(o.conditions)} condition{'s' if len(o.conditions) > 1 else ''})")
+    click.echo("\nquantities of range terms (quantity = NAME; range in the unit shown):")
+    for q, unit, _, per_leg, doc in QUANTITY_TABLE:
+        click.echo(f"  {q:20s} {unit:6s} {doc}{' (each leg)' if per_leg else ''}")
 
 
 @cli.command()

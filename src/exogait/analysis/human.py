@@ -23,6 +23,7 @@ from exogait.analysis.gait import leg_events
 from exogait.model.loader import MUSCLES
 
 N_POINTS = 101  # 0..100 % of the cycle
+DROP_LEVEL_BW = 0.5  # the loading "drop" is looked for once the force has reached this
 DEG = math.pi / 180.0
 
 
@@ -117,9 +118,10 @@ def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: f
     s["grf_first_peak_bw"] = float(grf[i1])
     s["grf_second_peak_bw"] = float(grf[i2])
     s["grf_trough_bw"] = float(grf[i1:i2 + 1].min()) if i2 > i1 else float(grf[i1])
-    contact = int(np.argmax(grf > 0.02))
-    s["grf_min_before_first_peak_bw"] = float(grf[contact:i1 + 1].min()) if i1 > contact \
-        else float(grf[i1])
+    # a drop is a fall after the rise: the lowest force between the first time it reaches
+    # 0.5 BW and the first peak (a force rising from zero at contact is not a drop)
+    up = int(np.argmax(grf[:i1 + 1] >= DROP_LEVEL_BW)) if grf[i1] >= DROP_LEVEL_BW else i1
+    s["grf_min_before_first_peak_bw"] = float(grf[up:i1 + 1].min())
     s["ankle_push_off_power_W_per_kg"] = float(c["ankle_power_W_per_kg"].max())
     s["peak_hip_extension_moment_Nm_per_kg"] = float(c["hip_extension_moment_Nm_per_kg"].max())
     worst = 0.0

@@ -131,6 +131,7 @@ QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
     ("knee_limit_torque", "N m", 1.0, True, "|passive knee-limit torque|"),
     ("pelvis_acceleration", "m/s2", 1.0, False, "|pelvis acceleration| (over a control step)"),
     ("max_activation", "1", 1.0, False, "largest muscle activation"),
+    ("grf_rate", "BW/s", 1.0, True, "|rate of change| of the normal ground force on the foot"),
 )
 Quantity = IntEnum("Quantity", [(n.upper(), i) for i, (n, _, _, _, _) in
                                 enumerate(QUANTITY_TABLE)])

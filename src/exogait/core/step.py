@@ -356,6 +356,15 @@ def _excess(x, lo, hi, penalty):
 
 
 @njit(cache=True, nogil=True, _nrt=False)
+def _foot_normal_force(W, side, n_sph):
+    """Normal ground force on one foot (N): the sum over its contact spheres."""
+    f = 0.0
+    for j in range(n_sph):
+        f += W.grf[side * n_sph + j, Grf.NORMAL]
+    return f
+
+
+@njit(cache=True, nogil=True, _nrt=False)
 def range_measures(m, d):
     """Stage 5b: each range measure adds the excess of its quantity beyond its range."""
     P = m.phys
@@ -397,10 +406,12 @@ def range_measures(m, d):
                 elif q == Quantity.ANKLE_ANGLE:
                     x = y[IQ + P.ankle_idx[side]]
                 elif q == Quantity.GRF_NORMAL:
-                    x = 0.0
-                    for j in range(n_sph):
-                        x += W.grf[side * n_sph + j, Grf.NORMAL]
-                    x /= m.body_weight
+                    x = _foot_normal_force(W, side, n_sph) / m.body_weight
+                elif q == Quantity.GRF_RATE:
+                    if d.counters[Counter.STEP] == 0:
+                        continue
+                    x = abs(_foot_normal_force(W, side, n_sph) / m.body_weight
+                            - d.grf_normal_before[side]) / m.dt_control
                 else:  # KNEE_LIMIT_TORQUE
                     x = abs(W.tau_limit[side])
                 acc += _excess(x, lo, hi, pen)
@@ -408,6 +419,8 @@ def range_measures(m, d):
         d.range_steps[k] += 1.0
     d.pelvis_velocity_before[0] = y[IV + 0]
     d.pelvis_velocity_before[1] = y[IV + 1]
+    for side in range(n_legs):
+        d.grf_normal_before[side] = _foot_normal_force(W, side, n_sph) / m.body_weight
 
 
 @njit(cache=True, nogil=True, _nrt=False)

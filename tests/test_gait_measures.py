@@ -1,0 +1,124 @@
+"""Each gait measure of exogait.analysis.human on a synthetic walk whose answers are known.
+
+Six identical 1-s cycles sampled every 5 ms; every curve is piecewise linear with its corners
+on the 1 % grid, so each scalar is exactly the corner value that defines it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from exogait.analysis.human import TARGETS, gait_measures, verdicts
+from exogait.model.loader import MUSCLES
+
+DT = 0.005
+CYCLE_S = 1.0
+N_CYCLES = 6
+MASS = 70.0
+BW = MASS * 9.81
+SPEED = 1.25
+
+#: (fraction of the cycle, value) corners of each curve
+GRF_BW = [(0.0, 0.3), (0.02, 0.6), (0.04, 0.4), (0.12, 1.2), (0.30, 0.75), (0.48, 1.1),
+          (0.595, 0.2), (0.60, 0.0), (1.0, 0.0)]
+HIP = [(0.0, 30.0), (0.5, -15.0), (0.85, 38.0), (1.0, 30.0)]
+KNEE = [(0.0, 5.0), (0.15, 18.0), (0.4, 4.0), (0.72, 62.0), (1.0, 5.0)]
+ANKLE = [(0.0, 0.0), (0.1, -6.0), (0.45, 12.0), (0.62, -17.0), (0.8, 2.0), (1.0, 0.0)]
+
+
+def _curve(corners, phase):
+    x, y = zip(*corners, strict=True)
+    return np.interp(phase, x, y)
+
+
+def synthetic_walk() -> dict[str, np.ndarray]:
+    n = int(round(N_CYCLES * CYCLE_S / DT)) + 1
+    t = np.arange(n) * DT
+    phase = (t / CYCLE_S) % 1.0
+    grf = _curve(GRF_BW, phase) * BW
+    tab = {"time_s": t, "com_x_m": SPEED * t,
+           "upper_body_lean_deg": 4.0 + 3.0 * np.sin(2 * math.pi * phase),
+           "r_heel_grf_normal_N": grf, "r_toe_grf_normal_N": np.zeros(n),
+           "r_grf_y_N": grf, "r_grf_x_N": np.zeros(n),
+           "r_hip_angle_deg": _curve(HIP, phase), "r_knee_angle_deg": _curve(KNEE, phase),
+           "r_ankle_angle_deg": _curve(ANKLE, phase),
+           "r_hip_torque_Nm": np.full(n, -0.8 * MASS),       # 0.8 N m/kg of extension
+           "r_knee_torque_Nm": np.zeros(n),
+           "r_ankle_torque_Nm": np.full(n, -40.0),
+           "r_ankle_velocity_deg_s": np.full(n, -100.0)}     # 40 * 100 deg/s of power
+    for side in ("r", "l"):
+        for m in MUSCLES:
+            tab[f"{side}_{m}_metabolic_rate_W"] = np.full(n, 10.0)
+            tab[f"{side}_{m}_activation"] = np.full(n, 0.1)
+    # TA at its limit for 2 % of every cycle (70-72 %)
+    tab["r_TA_activation"] = np.where((phase >= 0.70 - 1e-9) & (phase < 0.72 - 1e-9), 1.0, 0.1)
+    return tab
+
+
+@pytest.fixture(scope="module")
+def measures():
+    return gait_measures(synthetic_walk(), MASS, BW, settle_s=0.5, human_mass=MASS)
+
+
+def test_cycles_timing_and_speed(measures):
+    s = measures.scalars
+    # heel strikes at 1..5 s (t = 0 has no rising edge, t = 6 s no full contact): 4 cycles
+    assert measures.n_cycles == N_CYCLES - 2
+    assert s["stride_time_s"] == pytest.approx(CYCLE_S)
+    assert s["cadence_steps_per_min"] == pytest.approx(120.0)
+    assert s["stance_percent"] == pytest.approx(60.0)
+    assert s["stride_length_m"] == pytest.approx(SPEED * CYCLE_S)
+    assert s["speed_m_s"] == pytest.approx(SPEED)
+
+
+def test_trunk_and_joint_angle_measures(measures):
+    s = measures.scalars
+    assert s["trunk_lean_mean_deg"] == pytest.approx(4.0, abs=1e-12)
+    assert s["trunk_lean_range_deg"] == pytest.approx(6.0)
+    assert s["hip_min_in_stance_deg"] == pytest.approx(-15.0)
+    assert s["hip_max_in_swing_deg"] == pytest.approx(38.0)
+    assert s["stance_knee_peak_deg"] == pytest.approx(18.0)
+    assert s["ankle_plantarflexion_at_toe_off_deg"] == pytest.approx(17.0)
+
+
+def test_ground_force_measures(measures):
+    s = measures.scalars
+    assert s["grf_first_peak_bw"] == pytest.approx(1.2)
+    assert s["grf_second_peak_bw"] == pytest.approx(1.1)
+    assert s["grf_trough_bw"] == pytest.approx(0.75)
+    # the fall from 0.6 to 0.4 BW after the heel transient is the drop
+    assert s["grf_min_before_first_peak_bw"] == pytest.approx(0.4)
+
+
+def test_a_rise_from_zero_is_not_a_drop():
+    tab = synthetic_walk()
+    phase = (tab["time_s"] / CYCLE_S) % 1.0
+    smooth = [(0.0, 0.05), (0.12, 1.2), (0.30, 0.75), (0.48, 1.1), (0.595, 0.2), (0.6, 0.0),
+              (1.0, 0.0)]
+    tab["r_heel_grf_normal_N"] = tab["r_grf_y_N"] = _curve(smooth, phase) * BW
+    s = gait_measures(tab, MASS, BW, settle_s=0.5).scalars
+    assert s["grf_min_before_first_peak_bw"] >= 0.5
+
+
+def test_power_moment_saturation_and_cost(measures):
+    s = measures.scalars
+    assert s["ankle_push_off_power_W_per_kg"] == pytest.approx(40.0 * 100.0 * math.pi / 180
+                                                               / MASS)
+    assert s["peak_hip_extension_moment_Nm_per_kg"] == pytest.approx(0.8)
+    assert s["peak_activation_TA"] == 1.0 and s["peak_activation_SOL"] == pytest.approx(0.1)
+    assert s["saturated_percent_of_cycle"] == pytest.approx(2.0)
+    watts = 2 * len(MUSCLES) * 10.0
+    assert s["cot_J_per_kg_m"] == pytest.approx(watts / (MASS * SPEED), rel=1e-3)
+
+
+def test_verdicts_against_the_targets(measures):
+    v = verdicts(measures)
+    assert set(TARGETS) <= set(v)
+    assert v["cadence_steps_per_min"] == (pytest.approx(120.0), False)   # above 115
+    assert v["hip_min_in_stance_deg"][1] and v["hip_max_in_swing_deg"][1]  # -15; 38 <= 40
+    assert v["stance_knee_peak_deg"][1] and v["grf_first_peak_bw"][1]
+    assert not v["grf_min_before_first_peak_bw"][1]  # the 0.4 BW drop
+    assert not v["saturated_percent_of_cycle"][1]  # 2 % > 1 %
