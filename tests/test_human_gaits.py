@@ -43,3 +43,43 @@ def test_survives_a_slope_change_and_a_push(model, name):
         s = exogait.load_scenario(name, over)
         r = exogait.simulate(model, s, w, duration=DURATION, record=False)
         assert not r.summary["fell"], (over, r.summary["stop_reason"])
+
+
+#: the targets (exogait.analysis.human.TARGETS) each shipped gait met when it was shipped
+#: (docs/validation.md, 20 s runs); a gait that loses one fails here
+#: uphill the targets are for information (docs/validation.md); these held when shipped
+UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg", "grf_min_before_first_peak_bw",
+              "cadence_steps_per_min", "grf_trough_below_both_peaks"]
+UPHILL_COT = 10.891
+FLAT_MET = [
+        "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
+        "hip_max_in_swing_deg", "stance_knee_peak_deg", "grf_first_peak_bw",
+        "grf_second_peak_bw", "grf_min_before_first_peak_bw", "saturated_percent_of_cycle",
+        "grf_trough_below_both_peaks",
+]
+MET = {
+    "flat-0.9": FLAT_MET,
+    "flat-1.0": FLAT_MET,
+    "flat-1.1": [
+            "trunk_lean_range_deg", "hip_min_in_stance_deg", "grf_second_peak_bw",
+            "grf_min_before_first_peak_bw", "saturated_percent_of_cycle",
+            "grf_trough_below_both_peaks",
+    ],
+    "uphill-1.0": UPHILL_MET,
+}
+#: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
+#: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
+COT_AT_MOST = {"flat-0.9": 4.143 * 1.02, "flat-1.0": 4.157 * 1.02, "flat-1.1": 4.422 * 1.02,
+               "uphill-1.0": UPHILL_COT * 1.02}
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_keeps_the_targets_it_was_shipped_with(model, name):
+    from exogait.analysis.human import verdicts
+
+    r = exogait.simulate(model, exogait.load_scenario(name), duration=DURATION)
+    g = gait_measures(r.timeseries, model.human_mass, model.total_mass * model.gravity)
+    v = verdicts(g)
+    lost = {k: v[k][0] for k in MET[name] if not v[k][1]}
+    assert not lost, lost
+    assert r.summary["cost_of_transport_J_per_kg_m"] <= COT_AT_MOST[name]
