@@ -31,6 +31,8 @@ generations = {generations}
 popsize = 4
 sigma = 0.05
 seed = 3
+[weights]
+mean_speed = 500.0
 [set]
 "exoskeleton.controller" = "hip_extension_profile"
 [grid]
@@ -68,6 +70,8 @@ def test_adapted_grid_columns_zero_point_and_dask_matches_local(tmp_path):
     for k in ("001", "002"):  # re-optimised: one generation each, resumable folders
         with (local / f"points/{k}/optimize/history.csv").open() as f:
             assert len(list(csv.DictReader(f))) == 1
+        cfg = json.loads((local / f"points/{k}/optimize/config.json").read_text())
+        assert cfg["config"]["weights"] == {"mean_speed": 500.0}  # the [weights] table
     assert float(r[2]["peak_cable_force_N"]) > 0.0
     assert float(r[2]["device_negative_work_J"]) <= 0.0 <= float(r[2]["device_positive_work_J"])
 
@@ -160,6 +164,19 @@ def test_human_in_the_loop_convergence_and_replayed_resume(tmp_path):
         assert (part / name).read_bytes() == (full / name).read_bytes(), name
 
 
+def test_human_in_the_loop_off_speed_conditions_score_as_falls(tmp_path):
+    # a treadmill protocol holds the speed: with a 0.001 % tolerance every condition that
+    # walks is off speed, so none can be the best (all score as falls)
+    study = write(tmp_path, "hil.toml", HIL + "speed_tolerance_percent = 0.001\n")
+    out = run_study(str(study), str(tmp_path / "out"), workers=1)
+    with (out / "hil.csv").open() as f:
+        hil = list(csv.DictReader(f))
+    walked = [h for h in hil if h["fell"] == "false"]
+    assert walked and all(h["off_speed"] == "true" for h in walked)
+    assert all(abs(float(h["speed_change_percent"])) > 0.001 for h in walked)
+    assert all(float(h["best_measured_metabolic_W"]) == 1.0e4 for h in hil)
+
+
 def test_fixed_2d_grid_figures_pareto_and_report(tmp_path):
     study = write(tmp_path, "g2.toml", """
 scenario = "flat-1.0"
@@ -208,6 +225,11 @@ def test_pareto_front():
                                               r"non-empty list"),
     ('[grid]\n"exoskeleton.peak_forse" = [0, 1]',
      r"point exoskeleton.peak_forse = 0: .*did you mean 'peak_force'"),
+    ('[weights]\nmean_sped = 1.0', r"weights.mean_sped: unknown key \(did you mean "
+                                    r"'mean_speed'\?\)"),
+    ('[weights]\nmean_speed = -1.0', r"weights.mean_speed: must be in"),
+    ('human = "adapted"\n[optimize]\n"exoskeleton.peak_force" = [0, 1]\n'
+     'speed_tolerance_percent = 0', r"optimize: speed_tolerance_percent: must be in"),
     ('[grid]\n"exoskeleton.peak_force" = [-5]', r"peak_force: must be in \[0, 10000\] N"),
     ('duration = 1.0\nmeasure_from = 2.0\n[grid]\n"exoskeleton.peak_force" = [0]',
      r"measure_from: must be below the duration"),

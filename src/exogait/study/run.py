@@ -59,7 +59,7 @@ FALL_SCORE_W = 1.0e4
 HIL_FIELDS_HEAD = ["evaluation", "generation", "trial_minutes"]
 HIL_FIELDS_TAIL = ["human", "fell", "measured_metabolic_W", "metabolic_power_W",
                    "metabolic_change_percent", "best_measured_metabolic_W",
-                   "best_metabolic_change_percent"]
+                   "best_metabolic_change_percent", "speed_change_percent", "off_speed"]
 
 
 def unassisted(scenario) -> bool:
@@ -245,7 +245,8 @@ class StudyRunner:
                               max_generations=generations, seed=self.spec.seed + k,
                               start_step=2, duration=self.duration, mode=self.spec.mode,
                               workers=o.get("workers") or 0, executor=o.get("executor"),
-                              scheduler=o.get("scheduler"), weight=(),
+                              scheduler=o.get("scheduler"),
+                              weight=tuple(f"{n}={v!r}" for n, v in self.spec.weights.items()),
                               worker_timeout=o.get("worker_timeout"),
                               objective=self.spec.objective, set_items=())
             cfg.overrides = dict(overrides) or None
@@ -375,14 +376,19 @@ class StudyRunner:
                     e1, e2 = rng.standard_normal(2)
                     meas = (true * (1.0 + hil.noise_percent / 100.0 * e1) + hil.noise_W * e2
                             if true is not None else None)
-                    score = FALL_SCORE_W if (row["fell"] or meas is None) else meas
+                    tol = hil.speed_tolerance_percent
+                    off_speed = (tol is not None and not row["fell"]
+                                 and abs(row["speed_change_percent"] or 0.0) > tol)
+                    score = FALL_SCORE_W if (row["fell"] or meas is None or off_speed) \
+                        else meas
                     row["evaluation"], row["measured_metabolic_W"] = k, meas
                     rec = {"evaluation": k, "generation": g + 1,
                            "trial_minutes": (k + 1) * minutes, **pt, "human": human,
                            "fell": row["fell"], "measured_metabolic_W": meas,
                            "metabolic_power_W": true,
                            "metabolic_change_percent": row["metabolic_change_percent"],
-                           "score": score}
+                           "speed_change_percent": row["speed_change_percent"],
+                           "off_speed": off_speed, "score": score}
                     if score < best_meas:
                         best_meas, best_true = score, row["metabolic_change_percent"]
                     rec["best_measured_metabolic_W"] = best_meas

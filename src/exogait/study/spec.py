@@ -18,6 +18,9 @@ response::
     objective = "human"          # "adapted": the objective (name or .toml; speed held)
     warm_start = "nearest"       # "adapted": from the nearest earlier point, or "base"
 
+    [weights]                    # "adapted": term weights replaced (as optimize --weight)
+    mean_speed = 2000.0
+
     [set]                        # dotted scenario keys held at one value for every point
     "exoskeleton.controller" = "hip_extension_profile"
 
@@ -39,6 +42,7 @@ or, instead of ``[grid]``, a simulated human-in-the-loop optimisation::
     noise_W = 0.0                # additive Gaussian noise (sd, W)
     noise_seed = 1
     minutes_per_evaluation = 2.0 # protocol minutes per condition (default: simulated time)
+    speed_tolerance_percent = 5.0    # a condition walked off the treadmill's speed scores as a fall
 
 Every key is checked (unknown keys with "did you mean"), every number is finite and in range,
 and every point's scenario is loaded once before anything runs, so a bad device key or value is
@@ -62,10 +66,10 @@ WARM_STARTS = ("nearest", "base")
 MODES = ("fast", "paper")
 TOP_KEYS = ("name", "description", "scenario", "params", "model", "human", "duration",
             "measure_from", "mode", "generations", "popsize", "sigma", "seed", "objective",
-            "warm_start", "set", "grid", "optimize")
+            "warm_start", "weights", "set", "grid", "optimize")
 OPTIMIZE_OPTIONS = ("generations", "popsize", "sigma", "seed", "generations_per_evaluation",
                     "window", "noise_percent", "noise_W", "noise_seed",
-                    "minutes_per_evaluation")
+                    "minutes_per_evaluation", "speed_tolerance_percent")
 #: most grid points a study may have
 MAX_POINTS = 10_000
 
@@ -96,6 +100,10 @@ class HilSpec:
         Seed of the noise (evaluation k draws from ``numpy.random.default_rng([noise_seed, k])``).
     minutes_per_evaluation : float or None
         Protocol minutes one evaluation (condition) costs; None: its simulated walking time.
+    speed_tolerance_percent : float or None
+        A treadmill protocol walks every condition at one speed: an evaluation whose mean
+        speed differs from the unassisted gait's by more than this scores as a fall (its
+        lower power would be a slower walk, not a saving). None: not checked.
     """
 
     ranges: dict[str, tuple[float, float]]
@@ -109,6 +117,7 @@ class HilSpec:
     noise_W: float = 0.0
     noise_seed: int = 1
     minutes_per_evaluation: float | None = None
+    speed_tolerance_percent: float | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +141,7 @@ class StudySpec:
     seed: int
     objective: str
     warm_start: str
+    weights: dict[str, float] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, list[Any]] = field(default_factory=dict)
     optimize: HilSpec | None = None
@@ -277,6 +287,7 @@ def load_study(name_or_path: str | Path, text: str | None = None) -> StudySpec:
     objective = _str(d, "objective", where, "human")
     objective = _relative(objective, base, (".toml",)) or "human"
     warm_start = _choice(d, "warm_start", where, "nearest", WARM_STARTS)
+    weights = _weights(d.get("weights", {}), where, objective)
     fixed_t = d.get("set", {})
     if not isinstance(fixed_t, dict):
         raise ExogaitError(f"{where}: set: expected a table of dotted keys")
@@ -318,7 +329,8 @@ def load_study(name_or_path: str | Path, text: str | None = None) -> StudySpec:
                      params=params, model=model, human=human, duration=duration,
                      measure_from_s=measure_from, mode=mode, generations=generations,
                      popsize=popsize, sigma=sigma, seed=seed, objective=objective,
-                     warm_start=warm_start, fixed=fixed, grid=grid, optimize=hil)
+                     warm_start=warm_start, weights=weights, fixed=fixed, grid=grid,
+                     optimize=hil)
     check_points(spec)
     return spec
 
@@ -383,6 +395,8 @@ def _hil(t: Any, where: str, fixed: dict[str, Any], human: str) -> HilSpec:
         noise_seed=_int(opts, "noise_seed", where, 1, 0, 2**31 - 1, "optimize."),
         minutes_per_evaluation=None if "minutes_per_evaluation" not in opts else number(
             opts, "minutes_per_evaluation", w, unit="min", lo=0.0, hi=1e4, lo_open=True),
+        speed_tolerance_percent=None if "speed_tolerance_percent" not in opts else number(
+            opts, "speed_tolerance_percent", w, unit="%", lo=0.0, hi=100.0, lo_open=True),
     )
 
 
@@ -416,3 +430,16 @@ def check_points(spec: StudySpec) -> None:
     if hil is not None and hil.window_s is not None and hil.window_s > end:
         raise ExogaitError(f"{spec.source}: optimize.window: must be at most the duration "
                            f"({end:g} s), got {hil.window_s:g} s")
+
+
+def _weights(t: Any, where: str, objective: str) -> dict[str, float]:
+    """``[weights]``: term name -> weight >= 0, each a term of the study's objective."""
+    from exogait.optimize.objectives import load_objective
+
+    if not isinstance(t, dict):
+        raise ExogaitError(f"{where}: weights: expected a table of term names -> weights")
+    if not t:
+        return {}
+    names = [term.name for term in load_objective(objective).terms]
+    reject_unknown(t, names, where, "weights.")
+    return {k: number(t, k, where, lo=0.0, hi=1e12, prefix="weights.") for k in t}
