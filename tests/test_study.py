@@ -83,6 +83,24 @@ def test_adapted_grid_columns_zero_point_and_dask_matches_local(tmp_path):
     assert (dask_dir / "study.csv").read_bytes() == (local / "study.csv").read_bytes()
 
 
+def test_sham_baseline_adapts_the_unassisted_gait_with_the_same_budget(tmp_path):
+    text = GRID3.format(human="both", generations=1).replace(
+        'seed = 3\n', 'seed = 3\nadapted_baseline = "sham"\n')
+    out = run_study(str(write(tmp_path, "sham.toml", text)), str(tmp_path / "out"), workers=1)
+    r = rows(out)
+    fixed = [x for x in r if x["human"] == "fixed"]
+    adapted = [x for x in r if x["human"] == "adapted"]
+    with (out / "points/sham/optimize/history.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == 1  # the same budget as a point
+    sham = float(adapted[0]["baseline_metabolic_power_W"])
+    assert all(float(x["baseline_metabolic_power_W"]) == sham for x in adapted)
+    assert sham != float(fixed[0]["baseline_metabolic_power_W"])  # the base gait's
+    # the zero-assistance adapted point is the sham gait itself
+    assert float(adapted[0]["metabolic_change_percent"]) == 0.0
+    assert float(adapted[0]["metabolic_power_W"]) == sham
+    assert float(fixed[0]["metabolic_change_percent"]) == 0.0
+
+
 def test_kill_9_then_resume_gives_identical_rows(tmp_path):
     study = write(tmp_path, "g3.toml", GRID3.format(human="both", generations=12))
     ref = run_study(str(study), str(tmp_path / "ref"), workers=1)

@@ -122,7 +122,7 @@ class StudyRunner:
         self.duration = (spec.duration if spec.duration is not None
                          else self.base_scenario.duration)
         self.columns = study_columns(spec, tuple(self.model.actuator_names))
-        self._baselines: dict[float, dict[str, Any]] = {}
+        self._baselines: dict[Any, dict[str, Any]] = {}  # start_s or ("sham", start_s)
         self._base_result = None
         self._executor = None
         self.state = self._load_state()
@@ -226,14 +226,39 @@ class StudyRunner:
             return self.w0, "base gait"
         return np.array(done[j]), f"point {j}"
 
+    def sham_params(self, generations: int) -> np.ndarray:
+        """The unassisted gait re-optimised with the adapted points' budget ("sham" baseline).
+
+        Its run folder is ``points/sham/optimize`` (seed: the study's seed); the result is kept
+        in the state, so it is computed once and a resumed study reuses it.
+        """
+        if "sham_params" not in self.state:
+            w = self._adapt(-1, self.base_overrides, self.w0, "base gait (sham adaptation)",
+                            generations, target=self.out / "points" / "sham" / "optimize")
+            self.state["sham_params"] = [float(v) for v in w]
+            self.commit()
+        return np.array(self.state["sham_params"])
+
+    def adapted_baseline(self, start_s: float, generations: int) -> dict[str, Any]:
+        """What adapted rows change against: the base gait, or the sham-adapted one."""
+        if self.spec.adapted_baseline != "sham" or generations <= 0:
+            return self.baseline(start_s)
+        key = ("sham", start_s)
+        if key not in self._baselines:
+            r = self._simulate(self.base_scenario, self.sham_params(generations))
+            self._baselines[key] = metrics.point_metrics(
+                r.timeseries, self.model, start_s, fell=bool(r.summary["fell"]),
+                stop_reason=r.summary["stop_reason"])
+        return self._baselines[key]
+
     def _adapt(self, k: int, overrides: dict[str, Any], warm: np.ndarray, warm_src: str,
-               generations: int) -> np.ndarray:
+               generations: int, target: Path | None = None) -> np.ndarray:
         """Re-optimise the reflex parameters at point k (resumes ``points/<k>/optimize``)."""
         from exogait.io.outdir import cleanup, commit_dir, make_tmp, write_marker
         from exogait.optimize.cli_support import _new_config
         from exogait.optimize.runner import Optimizer, write_config
 
-        target = self.point_dir(k) / "optimize"
+        target = target if target is not None else self.point_dir(k) / "optimize"
         target.parent.mkdir(parents=True, exist_ok=True)
         cleanup(target)
         if (target / "checkpoint.pkl").exists():
@@ -242,7 +267,7 @@ class StudyRunner:
             o = self.options
             cfg = _new_config(self.spec.scenario, None, self.model_path,
                               popsize=self.spec.popsize, sigma=self.spec.sigma,
-                              max_generations=generations, seed=self.spec.seed + k,
+                              max_generations=generations, seed=self.spec.seed + max(k, 0),
                               start_step=2, duration=self.duration, mode=self.spec.mode,
                               workers=o.get("workers") or 0, executor=o.get("executor"),
                               scheduler=o.get("scheduler"),
@@ -279,16 +304,22 @@ class StudyRunner:
         overrides = self.spec.overrides(point)
         scen = load_scenario(self.spec.scenario, overrides)
         params, src = self.w0, "base gait"
+        base = self.baseline(start_s)
+        if human == "adapted":
+            base = self.adapted_baseline(start_s, generations)
+            if self.spec.adapted_baseline == "sham" and generations > 0:
+                params, src = self.sham_params(generations), "sham-adapted unassisted gait"
         if human == "adapted" and generations > 0 and not unassisted(scen):
             warm, wsrc = self._warm_start(k, point, keys_values)
+            if wsrc == "base gait":
+                warm, wsrc = params, src
             params = self._adapt(k, overrides, warm, wsrc, generations)
             src = "adapted"
         res = self._simulate(scen, params)
         m = metrics.point_metrics(res.timeseries, self.model, start_s,
                                   fell=bool(res.summary["fell"]),
                                   stop_reason=res.summary["stop_reason"])
-        row = {**point, "human": human, "point": k,
-               **metrics.with_changes(m, self.baseline(start_s))}
+        row = {**point, "human": human, "point": k, **metrics.with_changes(m, base)}
         d = self.point_dir(k)
         d.mkdir(parents=True, exist_ok=True)
         _atomic_write_bytes(d / f"{human}.csv", metrics.curves_csv(res.timeseries))

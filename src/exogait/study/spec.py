@@ -18,6 +18,8 @@ response::
     objective = "human"          # "adapted": the objective (name or .toml; speed held)
     warm_start = "nearest"       # "adapted": from the nearest earlier point, or "base"
 
+    adapted_baseline = "base"    # "adapted" changes against the base gait, or "sham": against
+                                 # the unassisted gait adapted with the same budget
     [weights]                    # "adapted": term weights replaced (as optimize --weight)
     mean_speed = 2000.0
 
@@ -63,10 +65,11 @@ from exogait.io.validate import number, parse_toml, read_text, reject_unknown
 
 HUMANS = ("fixed", "adapted", "both")
 WARM_STARTS = ("nearest", "base")
+ADAPTED_BASELINES = ("base", "sham")
 MODES = ("fast", "paper")
 TOP_KEYS = ("name", "description", "scenario", "params", "model", "human", "duration",
             "measure_from", "mode", "generations", "popsize", "sigma", "seed", "objective",
-            "warm_start", "weights", "set", "grid", "optimize")
+            "warm_start", "adapted_baseline", "weights", "set", "grid", "optimize")
 OPTIMIZE_OPTIONS = ("generations", "popsize", "sigma", "seed", "generations_per_evaluation",
                     "window", "noise_percent", "noise_W", "noise_seed",
                     "minutes_per_evaluation", "speed_tolerance_percent")
@@ -141,6 +144,7 @@ class StudySpec:
     seed: int
     objective: str
     warm_start: str
+    adapted_baseline: str = "base"
     weights: dict[str, float] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, list[Any]] = field(default_factory=dict)
@@ -287,6 +291,7 @@ def load_study(name_or_path: str | Path, text: str | None = None) -> StudySpec:
     objective = _str(d, "objective", where, "human")
     objective = _relative(objective, base, (".toml",)) or "human"
     warm_start = _choice(d, "warm_start", where, "nearest", WARM_STARTS)
+    adapted_baseline = _choice(d, "adapted_baseline", where, "base", ADAPTED_BASELINES)
     weights = _weights(d.get("weights", {}), where, objective)
     fixed_t = d.get("set", {})
     if not isinstance(fixed_t, dict):
@@ -329,7 +334,8 @@ def load_study(name_or_path: str | Path, text: str | None = None) -> StudySpec:
                      params=params, model=model, human=human, duration=duration,
                      measure_from_s=measure_from, mode=mode, generations=generations,
                      popsize=popsize, sigma=sigma, seed=seed, objective=objective,
-                     warm_start=warm_start, weights=weights, fixed=fixed, grid=grid,
+                     warm_start=warm_start, adapted_baseline=adapted_baseline,
+                     weights=weights, fixed=fixed, grid=grid,
                      optimize=hil)
     check_points(spec)
     return spec
