@@ -375,10 +375,12 @@ def range_measures(m, d):
     n_sph = P.sphere_seg.shape[0] // n_legs
     ax = (y[IV + 0] - d.pelvis_velocity_before[0]) / m.dt_control
     ay = (y[IV + 1] - d.pelvis_velocity_before[1]) / m.dt_control
+    rate_measured = False  # keep the previous foot forces only when a rate needs them
     for k in range(m.range_quantity.shape[0]):
+        q = m.range_quantity[k]
+        rate_measured = rate_measured or q == Quantity.GRF_RATE
         if t < m.range_start[k]:
             continue
-        q = m.range_quantity[k]
         lo = m.range_lower[k]
         hi = m.range_upper[k]
         pen = m.range_penalty[k]
@@ -419,8 +421,9 @@ def range_measures(m, d):
         d.range_steps[k] += 1.0
     d.pelvis_velocity_before[0] = y[IV + 0]
     d.pelvis_velocity_before[1] = y[IV + 1]
-    for side in range(n_legs):
-        d.grf_normal_before[side] = _foot_normal_force(W, side, n_sph) / m.body_weight
+    if rate_measured:
+        for side in range(n_legs):
+            d.grf_normal_before[side] = _foot_normal_force(W, side, n_sph) / m.body_weight
 
 
 @njit(cache=True, nogil=True, _nrt=False)

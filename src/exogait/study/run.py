@@ -183,27 +183,31 @@ class StudyRunner:
         return simulate(self.model, scenario, params, duration=self.duration,
                         mode=self.spec.mode)
 
+    def _metrics(self, result, start_s: float) -> dict[str, Any]:
+        """A run's absolute metrics over ``[start_s, end]``."""
+        return metrics.point_metrics(result.timeseries, self.model, start_s,
+                                     fell=bool(result.summary["fell"]),
+                                     stop_reason=result.summary["stop_reason"])
+
     def baseline(self, start_s: float) -> dict[str, Any]:
         """The unassisted gait's metrics over ``[start_s, end]`` (simulated once)."""
         if self._base_result is None:
             self._base_result = self._simulate(self.base_scenario, self.w0)
         if start_s not in self._baselines:
-            r = self._base_result
-            self._baselines[start_s] = metrics.point_metrics(
-                r.timeseries, self.model, start_s, fell=bool(r.summary["fell"]),
-                stop_reason=r.summary["stop_reason"])
+            self._baselines[start_s] = self._metrics(self._base_result, start_s)
         return self._baselines[start_s]
 
     def point_dir(self, k: int) -> Path:
         return self.out / "points" / f"{k:03d}"
 
-    def _warm_start(self, k: int, point: dict[str, Any], keys_values: dict[str, list]) -> (
-            tuple[np.ndarray, str]):
+    def _warm_start(self, k: int, point: dict[str, Any], keys_values: dict[str, list],
+                    base: tuple[np.ndarray, str]) -> tuple[np.ndarray, str]:
+        """The nearest earlier adapted point's parameters, else ``base`` (params, source)."""
         if self.spec.warm_start == "base":
-            return self.w0, "base gait"
+            return base
         done = {int(j): w for j, w in self.state["adapted_params"].items() if int(j) < k}
         if not done:
-            return self.w0, "base gait"
+            return base
         rows = {int(r["point"]): r for r in self.state["rows"] if r["human"] == "adapted"}
 
         def dist(j: int) -> float:
@@ -223,7 +227,7 @@ class StudyRunner:
 
         j = min(done, key=lambda i: (dist(i), -i))
         if not math.isfinite(dist(j)):
-            return self.w0, "base gait"
+            return base
         return np.array(done[j]), f"point {j}"
 
     def sham_params(self, generations: int) -> np.ndarray:
@@ -246,9 +250,7 @@ class StudyRunner:
         key = ("sham", start_s)
         if key not in self._baselines:
             r = self._simulate(self.base_scenario, self.sham_params(generations))
-            self._baselines[key] = metrics.point_metrics(
-                r.timeseries, self.model, start_s, fell=bool(r.summary["fell"]),
-                stop_reason=r.summary["stop_reason"])
+            self._baselines[key] = self._metrics(r, start_s)
         return self._baselines[key]
 
     def _adapt(self, k: int, overrides: dict[str, Any], warm: np.ndarray, warm_src: str,
@@ -310,15 +312,11 @@ class StudyRunner:
             if self.spec.adapted_baseline == "sham" and generations > 0:
                 params, src = self.sham_params(generations), "sham-adapted unassisted gait"
         if human == "adapted" and generations > 0 and not unassisted(scen):
-            warm, wsrc = self._warm_start(k, point, keys_values)
-            if wsrc == "base gait":
-                warm, wsrc = params, src
+            warm, wsrc = self._warm_start(k, point, keys_values, (params, src))
             params = self._adapt(k, overrides, warm, wsrc, generations)
             src = "adapted"
         res = self._simulate(scen, params)
-        m = metrics.point_metrics(res.timeseries, self.model, start_s,
-                                  fell=bool(res.summary["fell"]),
-                                  stop_reason=res.summary["stop_reason"])
+        m = self._metrics(res, start_s)
         row = {**point, "human": human, "point": k, **metrics.with_changes(m, base)}
         d = self.point_dir(k)
         d.mkdir(parents=True, exist_ok=True)
