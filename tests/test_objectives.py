@@ -105,6 +105,30 @@ def test_each_range_measure_against_the_time_series(model, scenario, quantity, l
     assert got == pytest.approx(expected, rel=1e-9, abs=1e-15)
 
 
+def test_stride_time_measure(model, scenario):
+    # a stride is heel strike to heel strike: a leg entering early stance from swing (phases
+    # 3/4 -> 0 in the recorded phase column); no stride counts before a leg's second strike
+    lo, hi = 1.0, 1.05
+    rm = RangeMeasure(Quantity.STRIDE_TIME, lo, hi, Penalty.SQUARED, 0.0)
+    n = 800
+    sim = Simulation(model, scenario, record=n + 1, range_measures=(rm,))
+    sim.step(n)
+    ts = {c: sim.data.rec[:n, i] for i, c in enumerate(sim.columns)}
+    t = ts["time_s"]
+    total, strides = 0.0, 0
+    for s in ("r", "l"):
+        ph = ts[f"{s}_phase"]
+        strike = np.flatnonzero((ph[1:] == 0) & (ph[:-1] >= 3)) + 1
+        last = np.zeros(n)
+        for a, b in zip(strike[:-1], strike[1:], strict=True):
+            last[b:] = t[b] - t[a]
+        total += float(np.sum(_excess(last[last > 0], lo, hi, True)))
+        strides += len(strike) - 1
+    assert strides >= 2  # the check has strides to count
+    assert sim.data.range_steps[0] == n
+    assert sim.data.range_sums[0] / n == pytest.approx(total / n, rel=1e-9)
+
+
 def test_pelvis_acceleration_measure(model, scenario):
     rm = RangeMeasure(Quantity.PELVIS_ACCELERATION, 0.0, 1.0, Penalty.SQUARED, 0.0)
     sim = Simulation(model, scenario, range_measures=(rm,))

@@ -146,3 +146,86 @@ def test_a_worker_lost_mid_generation_does_not_lose_it(tmp_path, monkeypatch):
         ex.close()
     assert marker.exists(), "the worker must really have died"
     assert got == expected
+
+
+class _FlatJ2:
+    """An executor (no simulation) whose J2 is a bowl around a point the start is not at, or
+    flat (``flat=True``: every search converges at its first generation, on tolfun)."""
+
+    def __init__(self, w0, flat=False):
+        self.w0 = np.asarray(w0)
+        self.flat = flat
+
+    def map(self, jobs):
+        def j2(w):
+            return 1.0 if self.flat else float(np.sum((w / self.w0 - 1.2) ** 2))
+        return [{"J1": -1.0, "J2": j2(np.asarray(j["params"])), "fell": False} for j in jobs]
+
+
+def _restart_config(restarts):
+    from exogait.control.reflex import INITIAL_PARAMS, params_to_array
+    from exogait.optimize.runner import OptimizeConfig
+
+    w0 = params_to_array({**INITIAL_PARAMS, "C2_FEM": 0.1, "C1_ILI": 0.1})  # no zero entries
+    return OptimizeConfig(scenario="-", model="-", init_params=w0.tolist(), init_source="-",
+                          start_step=2, popsize=4, sigma=0.05, max_generations=400,
+                          seed=7, restarts=restarts), w0
+
+
+def test_ipop_restarts_double_the_population_from_the_best_point(tmp_path):
+    from exogait.optimize.runner import Optimizer
+
+    cfg, w0 = _restart_config(restarts=2)
+    opt = Optimizer(cfg, tmp_path, _FlatJ2(w0))
+    sizes, best_at_restart = [], []
+    while not opt.state.converged and opt.state.generation < cfg.max_generations:
+        before = opt.state.restart
+        row = opt.generation()
+        sizes.append(opt.state.evaluations)
+        assert row["restart"] == before  # the row names the search that made it
+        if opt.state.restart != before:
+            best_at_restart.append((opt.state.best_J, list(opt.state.best_x)))
+            # the new search is centred on the best point so far, with the initial sigma
+            assert np.allclose(opt.es.mean, opt.state.best_x)
+            assert opt.es.sigma == pytest.approx(cfg.sigma)
+    assert opt.state.converged and opt.state.restart == 2, opt.state.stop_reason
+    assert opt.es.popsize == 16 and len(best_at_restart) == 2
+    per_gen = np.diff([0, *sizes])
+    assert set(per_gen) == {4, 8, 16}  # 4, then doubled at each restart
+    # restarts never lose the best point: best J only falls
+    assert best_at_restart[1][0] <= best_at_restart[0][0]
+    assert "restart" in cfg.history_fields()
+
+
+def test_no_restarts_by_default_stops_at_the_first_convergence(tmp_path):
+    from exogait.optimize.runner import Optimizer
+
+    for restarts in (0, 3):
+        cfg, w0 = _restart_config(restarts=restarts)
+        opt = Optimizer(cfg, tmp_path, _FlatJ2(w0, flat=True))
+        opt.run()
+        assert opt.state.converged and opt.state.restart == restarts
+        # one generation per search: 4, then 8, 16, 32 with restarts
+        assert opt.state.generation == restarts + 1
+        assert opt.state.evaluations == sum(4 * 2 ** k for k in range(restarts + 1))
+    cfg, _ = _restart_config(restarts=0)
+    assert "restart" not in cfg.history_fields()
+
+
+def test_a_resumed_run_restarts_as_an_uninterrupted_one(tmp_path):
+    from exogait.optimize.runner import Optimizer
+
+    cfg, w0 = _restart_config(restarts=1)
+    ref = Optimizer(cfg, tmp_path / "ref", _FlatJ2(w0))
+    (tmp_path / "ref").mkdir()
+    ref.run()
+    (tmp_path / "cut").mkdir()
+    cut = Optimizer(cfg, tmp_path / "cut", _FlatJ2(w0))
+    while cut.state.restart == 0:  # stop just after the restart
+        cut.state.history.append(cut.generation())
+        cut.state.wall_times.append(0.0)
+    cut.commit()
+    again = Optimizer.resume(tmp_path / "cut", lambda c: _FlatJ2(w0), {})
+    again.run()
+    assert again.state.best_J == ref.state.best_J and again.state.best_x == ref.state.best_x
+    assert again.state.generation == ref.state.generation

@@ -54,6 +54,7 @@ RIGHT = {
     "F_GAS": 0.4,
     "F_FEM": 0.5,
     "F_GLU": 0.2,
+    "F_HAM": 0.7,
     "q_knee": -0.5,
     "dq_knee": -1.0,
 }
@@ -65,6 +66,7 @@ LEFT = {
     "F_GAS": 0.2,
     "F_FEM": 0.3,
     "F_GLU": 0.6,
+    "F_HAM": 0.25,
     "q_knee": -0.05,
     "dq_knee": 0.5,
 }
@@ -79,6 +81,7 @@ _OFFSETS = {
     "F_GAS": rf.S_F_GAS,
     "F_FEM": rf.S_F_FEM,
     "F_GLU": rf.S_F_GLU,
+    "F_HAM": rf.S_F_HAM,
     "q_knee": rf.S_Q_KNEE,
     "dq_knee": rf.S_DQ_KNEE,
 }
@@ -211,12 +214,13 @@ def test_sensor_layout() -> None:
         rf.S_F_GAS,
         rf.S_F_FEM,
         rf.S_F_GLU,
+        rf.S_F_HAM,
         rf.S_Q_KNEE,
         rf.S_DQ_KNEE,
     ]
     assert sorted(leg) == list(range(rf.N_LEG_SENSORS))
     idx = [rf.leg_sensor(s, o) for s in (0, 1) for o in leg] + [rf.S_Q_UB, rf.S_DQ_UB]
-    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 20
+    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 22
     assert len(rf.SENSOR_NAMES) == rf.N_SENSORS
     assert rf.SENSOR_NAMES[rf.leg_sensor(1, rf.S_F_GLU)] == "l.F_GLU"
     assert rf.SENSOR_NAMES[rf.S_Q_UB] == "q_UB"

@@ -7,7 +7,7 @@ import pytest
 
 import exogait
 from exogait.control import reflex as rf
-from exogait.control.phases import EARLY_STANCE, EARLY_SWING
+from exogait.control.phases import EARLY_STANCE, EARLY_SWING, LANDING, LIFTOFF
 from exogait.errors import ExogaitError
 
 
@@ -65,3 +65,23 @@ def test_scenario_option(tmp_path):
         exogait.load_scenario("flat-1.0", **{"controller.variant": "gh2011"})
     r = exogait.simulate(exogait.load_model(), s, duration=0.5)
     assert r.summary["stop_reason"] == "completed"
+
+
+def test_gh2010_swing_ham_feeds_back_its_own_force():
+    # early swing and landing: HAM = {K_F_HAM F_HAM}_+ (the paper: 0, then C_HAM + K_F F_GLU)
+    hist = one_row(**{"r.F_HAM": 0.4, "r.F_GLU": 0.1, "r.l_ILI": 0.7, "r.l_HAM": 0.9,
+                      "q_UB": -0.12, "dq_UB": 0.2})
+    k_f, c = rf.INITIAL_PARAMS["K_F_HAM"], rf.INITIAL_PARAMS["C_HAM"]
+    for phase, paper_ham in ((EARLY_SWING, 0.0), (LANDING, c + k_f * 0.1)):
+        paper = excite(W0, [phase, EARLY_STANCE], hist, rf.VARIANT_PAPER)
+        gh = excite(W0, [phase, EARLY_STANCE], hist, rf.VARIANT_GH2010)
+        sw = excite(W0, [phase, EARLY_STANCE], hist, rf.VARIANT_GH2010_SWING)
+        assert paper[rf.HAM] == pytest.approx(paper_ham) and gh[rf.HAM] == paper[rf.HAM]
+        assert sw[rf.HAM] == pytest.approx(k_f * 0.4)
+        # every other muscle, and the stance leg, as in gh2010
+        others = [i for i in range(rf.N_EXCITATIONS) if i != rf.HAM]
+        assert np.array_equal(sw[others], gh[others])
+    # stance and liftoff HAM unchanged
+    for phase in (EARLY_STANCE, LIFTOFF):
+        assert np.array_equal(excite(W0, [phase, EARLY_SWING], hist, rf.VARIANT_GH2010_SWING),
+                              excite(W0, [phase, EARLY_SWING], hist, rf.VARIANT_GH2010))

@@ -275,6 +275,9 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
               help="Initial step size in normalised units (default 0.01, the paper's).")
 @click.option("--max-generations", type=click.IntRange(1, 10**7), default=None,
               help="Generation limit (default 100).")
+@click.option("--restarts", type=click.IntRange(0, 20), default=None,
+              help="IPOP restarts of step 2: when it converges, start again from the best "
+                   "point with the initial sigma and twice the population (default 0).")
 @click.option("--seed", type=int, default=None, help="Random seed (default 1).")
 @click.option("--start-step", type=click.IntRange(1, 2), default=None,
               help="1: J1 then J2 (the paper's protocol); 2: J2 only, from --init.")
@@ -305,7 +308,8 @@ def bench(as_json: bool, repeats: int, no_opensim: bool, compile_time: bool,
 @click.option("--quiet", is_flag=True, help="No progress display or summary.")
 def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
              max_generations, seed, start_step, duration, mode, executor, scheduler,
-             worker_timeout, resume_dir, force, quiet, weight, objective, set_items) -> None:
+             worker_timeout, resume_dir, force, quiet, weight, objective, set_items,
+             restarts) -> None:
     """Optimise the 29 reflex parameters with the paper's two-step CMA-ES.
 
     Ctrl-C, SIGTERM or a kill keep the last complete generation; --resume DIR continues to
@@ -319,7 +323,7 @@ def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, si
                  duration=duration, mode=mode, executor=executor, scheduler=scheduler,
                  resume_dir=resume_dir, quiet=quiet, weight=weight, force=force,
                  worker_timeout=worker_timeout,
-                 objective=objective, set_items=set_items)
+                 objective=objective, set_items=set_items, restarts=restarts)
 
 
 # -- design studies (issue 11): `exogait study`, `exogait studies` ----------------------------

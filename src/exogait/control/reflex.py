@@ -168,11 +168,13 @@ S_F_FEM = 5
 """Offset: FEM normalized tendon force F_T/F_opt."""
 S_F_GLU = 6
 """Offset: GLU normalized tendon force F_T/F_opt."""
-S_Q_KNEE = 7
+S_F_HAM = 7
+"""Offset: HAM normalized tendon force F_T/F_opt (the gh2010_swing variant's swing HAM law)."""
+S_Q_KNEE = 8
 """Offset: knee angle, rad, reference convention (negative = flexion)."""
-S_DQ_KNEE = 8
+S_DQ_KNEE = 9
 """Offset: knee angular velocity, rad/s (positive = extending)."""
-N_LEG_SENSORS = 9
+N_LEG_SENSORS = 10
 """Number of sensors per leg."""
 S_Q_UB = 2 * N_LEG_SENSORS
 """Global index: upper-body angle q_UB = pelvis_tilt, rad (positive = leaning backward)."""
@@ -189,6 +191,7 @@ _LEG_SENSOR_NAMES = (
     "F_GAS",
     "F_FEM",
     "F_GLU",
+    "F_HAM",
     "q_knee",
     "dq_knee",
 )
@@ -202,7 +205,9 @@ SENSOR_NAMES: tuple[str, ...] = (
 # Controller variants (``excitations``' ``variant``).
 VARIANT_PAPER = 0
 VARIANT_GH2010 = 1
-VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010}
+VARIANT_GH2010_SWING = 2
+VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
+            "gh2010_swing": VARIANT_GH2010_SWING}
 GH2010_STANCE_REFERENCE = -0.105
 """SCONE's GH2010 stance trunk reference, rad (pelvis_tilt; 0.105 rad forward lean)."""
 
@@ -426,7 +431,11 @@ def excitations(
         ILI in ES/LS) use the fixed ``stance_reference`` and only the swing ILI law uses
         ``q0_UB``; and each length feedback of the swing ILI law is clipped on its own
         (``K_L1 {l_ILI - l0_ILI}_+ - K_L2 {l_HAM - l0_HAM}_+``), so a HAM shorter than its
-        offset no longer excites ILI.
+        offset no longer excites ILI. :data:`VARIANT_GH2010_SWING` (2): as 1, and the swing HAM
+        law is Geyer & Herr's and SCONE's positive feedback of HAM's own force,
+        ``{K_F_HAM F~_HAM}_+``, in early swing and landing (the paper: 0 in early swing,
+        ``C_HAM + K_F_HAM F~_GLU`` in landing), so a leg swinging forward stretches HAM and
+        HAM brakes it (decisions.md D49).
     stance_reference : float
         Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1.
 
@@ -479,6 +488,7 @@ def excitations(
         f_glu = hist[rh, b + S_F_GLU]
         l_ili = hist[rh, b + S_L_ILI]
         l_ham = hist[rh, b + S_L_HAM]
+        f_ham = hist[rh, b + S_F_HAM]
 
         # (1) TA, every phase.
         u_ta = _pos(w[Param.K_L_TA] * (l_ta - w[Param.L0_TA]) - w[Param.K_F_TA] * f_sol)
@@ -507,6 +517,8 @@ def excitations(
         if stance:
             u_ham = _pos(w[Param.C_HAM] - w[Param.K_Q_HAM] * dev_st
                          - w[Param.K_DQ_HAM] * dq_ub)
+        elif variant == VARIANT_GH2010_SWING:
+            u_ham = _pos(w[Param.K_F_HAM] * f_ham) if ph >= 3 else 0.0
         elif ph == 4:
             u_ham = _pos(w[Param.C_HAM] + w[Param.K_F_HAM] * f_glu)
         else:
@@ -527,7 +539,7 @@ def excitations(
                          + w[Param.K_DQ1_ILI] * dq_ub)
         elif ph == 2:
             u_ili = w[Param.C2_ILI]
-        elif variant == VARIANT_GH2010:
+        elif variant != VARIANT_PAPER:
             u_ili = _pos(
                 w[Param.K_L1_ILI] * _pos(l_ili - w[Param.L0_ILI])
                 - w[Param.K_Q2_ILI] * dev

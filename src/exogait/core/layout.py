@@ -132,6 +132,8 @@ QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
     ("pelvis_acceleration", "m/s2", 1.0, False, "|pelvis acceleration| (over a control step)"),
     ("max_activation", "1", 1.0, False, "largest muscle activation"),
     ("grf_rate", "BW/s", 1.0, True, "|rate of change| of the normal ground force on the foot"),
+    ("stride_time", "s", 1.0, True, "the leg's last stride time, heel strike to heel strike "
+     "(counted from its second heel strike on)"),
 )
 Quantity = IntEnum("Quantity", [(n.upper(), i) for i, (n, _, _, _, _) in
                                 enumerate(QUANTITY_TABLE)])

@@ -67,7 +67,7 @@ MODEL_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("grf_threshold", "N", "normal-force threshold of the GRF measure (eq. 38)"),
     ("knee_free", "N m", "knee-limit torque not counted by the knee measure"),
     ("muscle_index", "-", "int64[n_legs, n_muscles_per_leg]: global muscle index"),
-    ("sensor_muscles", "-", "int64[7]: per-leg muscle index of TA, HAM, ILI, SOL, GAS, FEM, GLU"),
+    ("sensor_muscles", "-", "int64[8]: per-leg muscle of each reflex sensor (_SENSOR_MUSCLES)"),
     ("foot_segment", "-", "int64[n_legs]: foot segment index"),
     ("thigh_segment", "-", "int64[n_legs]: thigh segment index (origin at the hip)"),
     ("hist_rows", "1", "rows of the sensor ring buffer (max delay + 1)"),
@@ -90,8 +90,9 @@ _SETTING_DEFAULTS: dict[str, Any] = {
     "threshold": 0.0, "delay": 0.0,
 }
 
-#: excitation order of the reflex kernel within a leg (control/reflex.py TA..ILI)
-_SENSOR_MUSCLES = ("TA", "HAM", "ILI", "SOL", "GAS", "FEM", "GLU")
+#: the muscle each reflex sensor reads, in per-leg sensor-offset order (control/reflex.py S_*):
+#: fibre lengths of TA, HAM, ILI, then tendon forces of SOL, GAS, FEM, GLU, HAM
+_SENSOR_MUSCLES = ("TA", "HAM", "ILI", "SOL", "GAS", "FEM", "GLU", "HAM")
 
 
 def _muscle_index(n_legs: int) -> np.ndarray:

@@ -25,6 +25,7 @@ SENSOR_TABLE: tuple[tuple[str, str, str], ...] = (
     ("{s}.F_GAS", "F_opt", "GAS tendon force / maximum isometric force"),
     ("{s}.F_FEM", "F_opt", "FEM (vasti) tendon force / maximum isometric force"),
     ("{s}.F_GLU", "F_opt", "GLU tendon force / maximum isometric force"),
+    ("{s}.F_HAM", "F_opt", "HAM tendon force / maximum isometric force"),
     ("{s}.q_knee", "rad", "knee angle, reference convention (negative = flexion)"),
     ("{s}.dq_knee", "rad/s", "knee angular velocity (positive = extending)"),
     ("q_UB", "rad", "upper-body (pelvis_tilt) angle, positive = leaning backward"),
@@ -41,7 +42,8 @@ SENSOR_TABLE: tuple[tuple[str, str, str], ...] = (
     ("{s}.heel_strike", "0/1", "1 if the leg struck the ground at this control step"),
 )
 #: the per-leg sensors after the reflex ones, in :func:`observe` order
-_LEG_EXTRA = tuple(k[4:] for k, _, _ in SENSOR_TABLE[12:])
+_FIRST_EXTRA = [k for k, _, _ in SENSOR_TABLE].index("{s}.hip_angle_rad")
+_LEG_EXTRA = tuple(k[4:] for k, _, _ in SENSOR_TABLE[_FIRST_EXTRA:])
 
 
 def sensor_keys() -> list[str]:

@@ -414,6 +414,10 @@ def range_measures(m, d):
                         continue
                     x = abs(_foot_normal_force(W, side, n_sph) / m.body_weight
                             - d.grf_normal_before[side]) / m.dt_control
+                elif q == Quantity.STRIDE_TIME:
+                    if d.stride_time[side] <= 0.0:
+                        continue  # no stride measured yet
+                    x = d.stride_time[side]
                 else:  # KNEE_LIMIT_TORQUE
                     x = abs(W.tau_limit[side])
                 acc += _excess(x, lo, hi, pen)

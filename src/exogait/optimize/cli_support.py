@@ -12,7 +12,7 @@ from exogait.errors import ExogaitError, Interrupted
 from exogait.optimize.runner import OptimizeConfig, Optimizer, write_config
 
 DEFAULTS = {"popsize": 13, "sigma": 0.01, "max_generations": 100, "seed": 1, "start_step": 1,
-            "mode": "fast", "executor": "local", "worker_timeout": 300.0}
+            "mode": "fast", "executor": "local", "worker_timeout": 300.0, "restarts": 0}
 
 
 def make_executor(cfg: OptimizeConfig):
@@ -78,7 +78,7 @@ def _new_config(scenario_name: str | None, init_file: str | None, model_file: st
 def run_optimize(*, scenario_name, init_file, model_file, out_dir, workers, popsize, sigma,
                  max_generations, seed, start_step, duration, mode, executor, scheduler,
                  resume_dir, quiet, weight=(), force=False, worker_timeout=None,
-                 objective="human", set_items=()) -> None:
+                 objective="human", set_items=(), restarts=None) -> None:
     """``exogait optimize``: a new run in ``out_dir`` or ``--resume resume_dir``.
 
     The run folder is created complete (config, generation-0 checkpoint, marker) in a hidden
@@ -116,7 +116,7 @@ def run_optimize(*, scenario_name, init_file, model_file, out_dir, workers, pops
                           duration=duration, mode=mode, workers=workers or 0,
                           executor=executor, scheduler=scheduler, weight=weight,
                           worker_timeout=worker_timeout, objective=objective,
-                          set_items=set_items)
+                          set_items=set_items, restarts=restarts)
         lock = OutLock(out)
         lock.__enter__()
         try:

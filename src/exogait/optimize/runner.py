@@ -41,6 +41,10 @@ from exogait.optimize import space
 HISTORY_FIELDS = ["generation", "step", "best_J", "median_J", "best_J1", "best_J2", "J_vel",
                   "J_angle", "J_grf", "J_effort", "J_knee", "best_distance_m", "best_fell", "sigma",
                   "evaluations"]
+#: with restarts (IPOP), step 2's CMA-ES also counts as converged once its steps are below this
+#: fraction of the initial sigma (cma's ``tolx``): a search that has shrunk to a point
+#: restarts instead of polishing it
+RESTART_TOLX_FRACTION = 0.05
 #: the columns of every run; an objective file's terms go between the two parts
 BASE_FIELDS = ["generation", "step", "best_J", "median_J", "best_J1", "best_J2",
                "best_distance_m", "best_fell", "sigma", "evaluations"]
@@ -87,16 +91,25 @@ class OptimizeConfig:
     objective_text: str | None = None
     #: scenario values set by dotted key (``--set``)
     overrides: dict[str, Any] | None = None
+    #: IPOP restarts of step 2 (Auger & Hansen 2005): when step 2's CMA-ES converges, a new
+    #: one starts from the best point so far with the initial sigma and twice the population,
+    #: up to this many times (0: the paper's single run)
+    restarts: int = 0
+
+    def popsize_of(self, restart: int) -> int:
+        """The population of step 2 after ``restart`` restarts (doubling each time)."""
+        return self.popsize * 2 ** restart
 
     def history_fields(self) -> list[str]:
         """history.csv's columns: the fixed ones, then one per objective term and condition."""
+        extra = ["restart"] if self.restarts else []
         if self.objective_text is None:
-            return list(HISTORY_FIELDS)
+            return list(HISTORY_FIELDS) + extra
         from exogait.optimize.objectives import objective_from_text
 
         obj = objective_from_text(self.objective_text, self.objective or "objective")
         cond = [f"J2_{c.name}" for c in obj.conditions] if len(obj.conditions) > 1 else []
-        return BASE_FIELDS[:6] + obj.term_columns + cond + BASE_FIELDS[6:]
+        return BASE_FIELDS[:6] + obj.term_columns + cond + BASE_FIELDS[6:] + extra
 
 
 @dataclass
@@ -111,6 +124,8 @@ class RunState:
     best_J: float = math.inf
     best_eval: dict[str, Any] | None = None
     step2_start_x: list[float] | None = None
+    #: IPOP restarts of step 2 done so far
+    restart: int = 0
     converged: bool = False
     stop_reason: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -137,13 +152,16 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int, step: int):
+def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int, step: int,
+            restart: int = 0):
     import cma
 
     lo, hi = space.normalised_bounds(w0)
-    opts = {"popsize": cfg.popsize, "seed": seed, "bounds": [lo, hi], "verbose": -9,
-            "maxiter": 10**9, "tolfun": 1e-6, "tolstagnation": 200,
+    opts = {"popsize": cfg.popsize_of(restart), "seed": seed, "bounds": [lo, hi],
+            "verbose": -9, "maxiter": 10**9, "tolfun": 1e-6, "tolstagnation": 200,
             "CMA_elitist": bool(step == 2 and cfg.elitist_step2)}
+    if step == 2 and cfg.restarts:
+        opts["tolx"] = RESTART_TOLX_FRACTION * cfg.sigma
     return cma.CMAEvolutionStrategy(list(x0), cfg.sigma, opts)
 
 
@@ -259,7 +277,7 @@ class Optimizer:
                     "best_J2": evals[i].get("J2"),
                     "best_distance_m": evals[i].get("distance_m"),
                     "best_fell": evals[i].get("fell"), "sigma": float(self.es.sigma),
-                    "evaluations": st.evaluations})
+                    "evaluations": st.evaluations, "restart": st.restart})
         ok = [k for k in range(len(J)) if J[k] < 0.0
               and not (self.cfg.switch_requires_no_fall and evals[k].get("fell"))]
         if st.step == 1 and ok:
@@ -271,7 +289,12 @@ class Optimizer:
             self.es = _new_es(np.array(xs[k]), self.cfg, self.w0, self.cfg.seed + 1, 2)
         elif st.step == 2:
             stop = {k: v for k, v in self.es.stop().items() if k != "maxiter"}
-            if stop:
+            if stop and st.restart < self.cfg.restarts and st.best_x is not None:
+                # IPOP: start again from the best point so far, wider and with more particles
+                st.restart += 1
+                self.es = _new_es(np.array(st.best_x), self.cfg, self.w0,
+                                  self.cfg.seed + 1 + st.restart, 2, st.restart)
+            elif stop:
                 st.converged = True
                 st.stop_reason = "converged: " + ", ".join(sorted(stop))
         st.wall_time_s += time.perf_counter() - t0
