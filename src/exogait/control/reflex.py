@@ -59,7 +59,7 @@ vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
 * ``DELAY_ANKLE`` (0): TA, SOL, GAS loops -- ``l~_TA``, ``F~_SOL``, ``F~_GAS``;
 * ``DELAY_KNEE`` (1): FEM loop -- ``F~_FEM`` and the knee angle and rate used by ``xi``;
 * ``DELAY_HIP`` (2): HAM, GLU, ILI loops -- ``q_UB``, ``dq_UB``, ``F~_GLU``, ``l~_ILI``,
-  ``l~_HAM``.
+  ``l~_HAM`` (and ``F~_HAM``, read only by the ``gh2010_swing`` variant's swing HAM law).
 
 The gait phases themselves are used without delay.
 """
@@ -437,7 +437,7 @@ def excitations(
         ``C_HAM + K_F_HAM F~_GLU`` in landing), so a leg swinging forward stretches HAM and
         HAM brakes it (decisions.md D49).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 and 2.
 
     Raises
     ------
