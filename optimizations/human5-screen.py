@@ -13,38 +13,18 @@ before them: optimizations/human2-flat-1.0/best.params and human2-uphill-1.0-c/b
 
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
-
-import exogait
-from exogait.control import reflex as rf
-from exogait.model.loader import default_model_path
-from exogait.optimize.executors import evaluate_job
-from exogait.optimize.objectives import load_objective
-from exogait.simulation import load_params
+from screening import scorer
 
 scenario, objective, seed, n, out = sys.argv[1:6]
-over = {"controller": {"variant": "gh2010_plus_placement", "delays": True}}
-s = exogait.load_scenario(scenario, over)
-w0, _ = load_params(sys.argv[6] if len(sys.argv) > 6 else scenario, s)
-obj = load_objective(objective)
+_, j2 = scorer(scenario, objective, "gh2010_plus_placement",
+               sys.argv[6] if len(sys.argv) > 6 else None)
 rng = np.random.default_rng(int(seed))
 box = {"phi0_SW": (0.0, 0.45), "C_d_SW": (0.0, 1.0), "C_v_SW": (0.0, 0.3),
        "K_p_ILI_SW": (0.0, 0.4), "K_d_ILI_SW": (0.0, 0.08), "K_p_GLU_SW": (0.0, 0.4),
        "K_d_GLU_SW": (0.0, 0.03), "K_p_HAM_SW": (0.0, 0.5), "dphi_HAM_SW": (-0.1, 0.3)}
 gains = ("K_p_ILI_SW", "K_d_ILI_SW", "K_p_GLU_SW", "K_d_GLU_SW", "K_p_HAM_SW")
-
-
-def j2(c):
-    w = w0.copy()
-    for k, v in c.items():
-        w[rf.PARAM_NAMES.index(k)] = v
-    job = {"model": str(default_model_path()), "scenario": str(Path(s.source).resolve()),
-           "params": w.tolist(), "duration": 20.0, "mode": "fast", "weights": None,
-           "overrides": over, "objective_text": obj.text, "objective_source": objective,
-           "step": 2}
-    return evaluate_job(job)
 
 
 ref = j2({k: 0.0 for k in gains})

@@ -272,5 +272,24 @@ def test_a_checkpoint_from_before_the_variant_field_resumes_as_it_ran(tmp_path):
     assert opt.cfg.variant == "gh2010" and opt.es.N == 29 and len(opt.active) == 29
     job = opt.jobs([np.zeros(29)])[0]
     assert run_overrides(opt.cfg)["controller.variant"] == "gh2010"
-    assert job["overrides"]["controller.variant"] == "gh2010" and len(job["params"]) == 38
-    assert len(opt.best_params()) == rf.N_PARAMS
+    assert job["overrides"]["controller.variant"] == "gh2010"
+    assert len(job["params"]) == len(opt.best_params()) == rf.N_PARAMS
+
+
+def test_a_checkpoint_from_before_the_variant_field_resumes_with_the_variant_it_set(tmp_path):
+    # human4-flat-1.0 (kept resumable) ran gh2010_placement through
+    # --set controller.variant before the config had a variant: that one it resumes with,
+    # searching its 29 (20 of the paper's and its own 9), not gh2010's
+    import shutil
+
+    from exogait.control import reflex as rf
+    from exogait.optimize import space
+    from exogait.optimize.runner import Optimizer, run_overrides
+
+    src = Path(__file__).resolve().parents[1] / "optimizations" / "human4-flat-1.0"
+    run = tmp_path / "run"
+    shutil.copytree(src, run)
+    opt = Optimizer.resume(run, lambda cfg: _FlatJ2(np.ones(rf.N_PARAMS)), {})
+    assert opt.cfg.variant == "gh2010_placement" and opt.es.N == 29
+    assert list(opt.active) == list(space.active_indices("gh2010_placement"))
+    assert run_overrides(opt.cfg)["controller.variant"] == "gh2010_placement"

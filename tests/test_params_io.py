@@ -8,7 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from exogait.control.reflex import INITIAL_PARAMS, PAPER_PARAM_NAMES, PARAM_NAMES
+from exogait.control.reflex import (
+    INITIAL_PARAMS,
+    PAPER_PARAM_NAMES,
+    PARAM_NAMES,
+    PLACEMENT_PARAMETERS,
+    PUSHOFF_PARAMETERS,
+)
 from exogait.errors import ExogaitError
 from exogait.io import params as pio
 
@@ -70,18 +76,23 @@ def test_scientific_and_negative_values(tmp_path: Path) -> None:
 
 
 def test_placement_parameters_optional(tmp_path: Path) -> None:
-    # a file of the paper's 29 reads with the placement variant's initial values; a set where
-    # one of those differs is written with all of them and reads back exactly
+    # a file of the paper's 29 reads with the later tables' initial values; a set where one
+    # value of a table differs is written with that whole table and reads back exactly
     path = tmp_path / "p.params"
     path.write_text(_valid_text())
     assert pio.read_params(path) == INITIAL_PARAMS
     pio.write_params(path, INITIAL_PARAMS)
-    assert "phi0_SW" not in path.read_text()
-    changed = {**INITIAL_PARAMS, "C_v_SW": 0.123}
-    pio.write_params(path, changed)
-    text = path.read_text()
-    assert all(f"\n{n} " in text for n in PARAM_NAMES[len(PAPER_PARAM_NAMES):])
-    assert pio.read_params(path) == changed
+    assert "phi0_SW" not in path.read_text() and "C_LS_SOL" not in path.read_text()
+    placement = [r[0] for r in PLACEMENT_PARAMETERS]
+    pushoff = [r[0] for r in PUSHOFF_PARAMETERS]
+    for key, written, left_out in (("C_v_SW", placement, pushoff),
+                                   ("C_LS_GAS", pushoff, placement)):
+        changed = {**INITIAL_PARAMS, key: 0.123}
+        pio.write_params(path, changed)
+        text = path.read_text()
+        assert all(f"\n{n} " in text for n in written)
+        assert not any(f"\n{n} " in text for n in left_out)
+        assert pio.read_params(path) == changed
 
 
 def test_shipped_initial_file() -> None:

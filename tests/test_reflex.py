@@ -163,7 +163,9 @@ def run(s: np.ndarray, phases: tuple[int, int], w: dict | None = None) -> np.nda
 def test_param_names_start_with_the_papers_29() -> None:
     paper = rf.PAPER_PARAM_NAMES
     assert len(paper) == 29 == rf.N_PAPER_PARAMS and rf.PARAM_NAMES[:29] == paper
-    assert rf.N_PARAMS == len(rf.PARAM_NAMES) == 29 + len(rf.PLACEMENT_PARAMETERS)
+    assert rf.N_PARAMS == len(rf.PARAM_NAMES) == (
+        29 + len(rf.PLACEMENT_PARAMETERS) + len(rf.PUSHOFF_PARAMETERS))
+    assert rf.N_PLACEMENT_PARAMS == 38
     assert len(set(rf.PARAM_NAMES)) == rf.N_PARAMS
     assert all(n.isascii() and n.isidentifier() for n in rf.PARAM_NAMES)
     # The paper's grouping after eq. (8): 18 gains, 3 reference lengths, 2 angles, 6 constants.
@@ -223,7 +225,9 @@ def test_params_to_array_order_and_errors() -> None:
     full = rf.array_to_params(w)
     assert {k: full[k] for k in W} == W
     assert all(full[r[0]] == r[2] for r in rf.PLACEMENT_PARAMETERS)
+    assert all(full[r[0]] == r[2] for r in rf.PUSHOFF_PARAMETERS)
     assert np.array_equal(rf.complete_params(w[:29]), w)
+    assert np.array_equal(rf.complete_params(w[:38]), w)  # a record before the push-off table
     assert np.array_equal(rf.params_to_array({**W, "phi0_SW": 0.2})[rf.Param.PHI0_SW], 0.2)
     with pytest.raises(ValueError):
         rf.complete_params(w[:10])

@@ -7,7 +7,7 @@ import pytest
 
 import exogait
 from exogait.control import reflex as rf
-from exogait.control.phases import EARLY_STANCE, EARLY_SWING, LANDING, LIFTOFF
+from exogait.control.phases import EARLY_STANCE, EARLY_SWING, LANDING, LATE_STANCE, LIFTOFF
 from exogait.errors import ExogaitError
 
 
@@ -188,4 +188,37 @@ def test_gh2010_plus_placement_adds_the_terms_to_gh2010():
         assert np.array_equal(
             excite(w0, [phase, EARLY_SWING], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT),
             excite(w0, [phase, EARLY_SWING], hist, rf.VARIANT_GH2010))
-    assert rf.variant_param_names("gh2010_plus_placement") == rf.PARAM_NAMES
+    assert rf.variant_param_names("gh2010_plus_placement") == rf.PARAM_NAMES[:38]
+
+
+def test_gh2010_pushoff_adds_constants_to_sol_and_gas_in_late_stance_and_liftoff():
+    p = rf.Param
+    w = W0.copy()
+    w[[p.PHI0_SW, p.K_P_ILI_SW, p.K_P_HAM_SW]] = 0.3, 0.5, 0.8  # placement terms on too
+    w[[p.C_LS_SOL, p.C_LS_GAS]] = 0.07, -0.02
+    hist = one_row(**{"r.F_SOL": 0.3, "r.F_GAS": 0.5, "l.F_SOL": 0.3, "l.F_GAS": 0.01,
+                      "r.phi_leg": 0.2, "l.phi_leg": 0.1, "v_COM": 1.2})
+    k_sol, k_gas = rf.INITIAL_PARAMS["K_F_SOL"], rf.INITIAL_PARAMS["K_F_GAS"]
+    for phase in (LATE_STANCE, LIFTOFF):
+        plus = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT)
+        push = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_PUSHOFF)
+        assert push[rf.SOL] == pytest.approx(k_sol * 0.3 + 0.07)
+        assert push[rf.GAS] == pytest.approx(k_gas * 0.5 - 0.02)
+        left = rf.N_MUSCLES_PER_LEG
+        assert push[left + rf.GAS] == 0.0  # the sum is clipped at zero: 1.1 * 0.01 - 0.02 < 0
+        same = [i for i in range(rf.N_EXCITATIONS)
+                if i % rf.N_MUSCLES_PER_LEG not in (rf.SOL, rf.GAS)]
+        assert np.array_equal(push[same], plus[same])
+        # TA reads the soleus' force, not its excitation: unchanged
+        assert push[rf.TA] == plus[rf.TA]
+    # early stance and swing: no drive; the variant is gh2010_plus_placement there
+    for phase in (EARLY_STANCE, EARLY_SWING, LANDING):
+        assert np.array_equal(excite(w, [phase, EARLY_STANCE], hist, rf.VARIANT_GH2010_PUSHOFF),
+                              excite(w, [phase, EARLY_STANCE], hist,
+                                     rf.VARIANT_GH2010_PLUS_PLACEMENT))
+    # zero constants: gh2010_plus_placement exactly, in every phase
+    w[[p.C_LS_SOL, p.C_LS_GAS]] = 0.0
+    for phase in range(5):
+        assert np.array_equal(excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PUSHOFF),
+                              excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT))
+    assert rf.variant_param_names("gh2010_pushoff") == rf.PARAM_NAMES

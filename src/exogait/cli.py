@@ -310,7 +310,8 @@ def optimize(scenario_name, init_file, model_file, out_dir, workers, popsize, si
              max_generations, seed, start_step, duration, mode, executor, scheduler,
              worker_timeout, resume_dir, force, quiet, weight, objective, set_items,
              restarts) -> None:
-    """Optimise the reflex parameters (the 29 the variant reads) with the paper's two-step CMA-ES.
+    """Optimise the reflex parameters its controller variant reads, with the paper's two-step
+    CMA-ES.
 
     Ctrl-C, SIGTERM or a kill keep the last complete generation; --resume DIR continues to
     the same result as an uninterrupted run.

@@ -236,11 +236,11 @@ class Simulation:
         elif isinstance(params, Mapping):
             params = reflex.params_to_array(params)
         self.params = np.array(params, dtype=np.float64)
-        if self.params.shape == (reflex.N_PAPER_PARAMS,):
-            self.params = reflex.complete_params(self.params)  # the paper's 29 alone
-        if self.params.shape != (reflex.N_PARAMS,):
-            raise ExogaitError(f"params: expected {reflex.N_PAPER_PARAMS} or {reflex.N_PARAMS} "
-                               f"reflex parameters, got shape {self.params.shape}")
+        if self.params.ndim != 1 or self.params.shape[0] not in reflex.COMPLETABLE_LENGTHS:
+            n = ", ".join(map(str, reflex.COMPLETABLE_LENGTHS))
+            raise ExogaitError(f"params: expected {n} reflex parameters, got shape "
+                               f"{self.params.shape}")
+        self.params = reflex.complete_params(self.params)  # a vector of the older tables
         self.model_data = model
         self.scenario = scenario
         self.mode = mode
@@ -404,8 +404,8 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
     scenario : Scenario
         From :func:`exogait.load_scenario`.
     params : ndarray, optional
-        The reflex parameters (``exogait.control.reflex.PARAM_NAMES`` order; the paper's 29
-        alone are extended with the placement variant's initial values); the scenario's
+        The reflex parameters (``exogait.control.reflex.PARAM_NAMES`` order; a vector of the
+        first 29 or 38 is extended with the later tables' initial values); the scenario's
         parameter set when omitted.
     duration : float, optional
         Simulated time, s (default: the scenario's).

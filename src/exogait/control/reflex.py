@@ -66,8 +66,9 @@ vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
 Variants (``excitations``' ``variant``): the paper's laws above (``paper``), Geyer & Herr's
 stance reference and clipped swing ILI terms (``gh2010``), with their swing HAM law
 (``gh2010_swing``), with a foot-placement swing law after Song & Geyer (2015) and its own
-nine parameters (``gh2010_placement``, decisions.md D51), and ``gh2010`` with those placement
-terms added to its swing laws (``gh2010_plus_placement``, D52).
+nine parameters (``gh2010_placement``, decisions.md D51), ``gh2010`` with those placement
+terms added to its swing laws (``gh2010_plus_placement``, D52), and that with a constant
+push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D53).
 
 The gait phases themselves are used without delay.
 """
@@ -159,13 +160,24 @@ PLACEMENT_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
     ("K_p_HAM_SW", "1/rad", 2.0, 0.0, 10.0),
     ("dphi_HAM_SW", "rad (HAM starts this far before the target)", 0.087, -0.5, 0.5),
 )
+#: Parameters of the ``gh2010_pushoff`` variant (decisions.md D53): a constant excitation
+#: added to the soleus' and the gastrocnemius' force feedback in late stance and liftoff, the
+#: per-phase constant of SCONE's state-based reflex controllers (Ong et al. 2019) applied to
+#: push-off. Zero (the initial value) is ``gh2010_plus_placement`` exactly.
+PUSHOFF_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
+    ("C_LS_SOL", "1 (excitation)", 0.0, -1.0, 1.0),
+    ("C_LS_GAS", "1 (excitation)", 0.0, -1.0, 1.0),
+)
 PAPER_PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in REFLEX_PARAMETERS)
 """The paper's 29 reflex parameters, the first entries of ``w``."""
 N_PAPER_PARAMS = len(REFLEX_PARAMETERS)
-ALL_PARAMETERS = REFLEX_PARAMETERS + PLACEMENT_PARAMETERS
+ALL_PARAMETERS = REFLEX_PARAMETERS + PLACEMENT_PARAMETERS + PUSHOFF_PARAMETERS
+N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
+"""Length of ``w`` before the push-off parameters (the paper's 29 and the placement 9)."""
 PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in ALL_PARAMETERS)
 """Every reflex parameter (the vector ``w``), in array order: the paper's 29, then the
-``gh2010_placement`` variant's (:data:`PLACEMENT_PARAMETERS`)."""
+placement variants' (:data:`PLACEMENT_PARAMETERS`), then the push-off variant's
+(:data:`PUSHOFF_PARAMETERS`)."""
 N_PARAMS = len(ALL_PARAMETERS)
 PARAM_UNITS: dict[str, str] = {r[0]: r[1] for r in ALL_PARAMETERS}
 """Unit of each parameter (``1`` = dimensionless)."""
@@ -250,9 +262,11 @@ VARIANT_GH2010 = 1
 VARIANT_GH2010_SWING = 2
 VARIANT_GH2010_PLACEMENT = 3
 VARIANT_GH2010_PLUS_PLACEMENT = 4
+VARIANT_GH2010_PUSHOFF = 5
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
-            "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT}
+            "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
+            "gh2010_pushoff": VARIANT_GH2010_PUSHOFF}
 
 #: the paper's parameters that only the swing laws replaced by ``gh2010_placement`` read
 _REPLACED_BY_PLACEMENT = ("K_F_HAM", "K_F_GLU", "K_L1_ILI", "l0_ILI", "K_q2_ILI", "K_dq2_ILI",
@@ -272,15 +286,18 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
     tuple of str
         In :data:`PARAM_NAMES` order: the paper's 29 for ``paper``, ``gh2010`` and
         ``gh2010_swing``; for ``gh2010_placement`` the 20 its laws still read, then its own 9;
-        all of them for ``gh2010_plus_placement``.
+        the 38 of those two tables for ``gh2010_plus_placement``; all of them for
+        ``gh2010_pushoff``.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
-    if VARIANTS[variant] == VARIANT_GH2010_PLUS_PLACEMENT:
+    if VARIANTS[variant] == VARIANT_GH2010_PUSHOFF:
         return PARAM_NAMES
+    if VARIANTS[variant] == VARIANT_GH2010_PLUS_PLACEMENT:
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
         return PAPER_PARAM_NAMES
-    return tuple(n for n in PARAM_NAMES if n not in _REPLACED_BY_PLACEMENT)
+    return tuple(n for n in PARAM_NAMES[:N_PLACEMENT_PARAMS] if n not in _REPLACED_BY_PLACEMENT)
 GH2010_STANCE_REFERENCE = -0.105
 """SCONE's GH2010 stance trunk reference, rad (pelvis_tilt; 0.105 rad forward lean)."""
 
@@ -355,16 +372,20 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     return w
 
 
+COMPLETABLE_LENGTHS: tuple[int, ...] = (N_PAPER_PARAMS, N_PLACEMENT_PARAMS, N_PARAMS)
+"""Lengths of a ``w`` vector :func:`complete_params` accepts: the paper's 29, with the placement
+parameters (38, the records before the push-off variant), and all of them."""
+
+
 def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """A ``w`` vector of the paper's 29 parameters extended with the placement variant's
-    initial values (a vector of all :data:`N_PARAMS` is returned as a copy)."""
+    """A ``w`` vector of the first 29 or 38 parameters (:data:`COMPLETABLE_LENGTHS`) extended
+    with the later tables' initial values (a vector of all :data:`N_PARAMS` is returned as a
+    copy)."""
     w = np.asarray(w, dtype=np.float64)
-    if w.shape == (N_PARAMS,):
-        return w.copy()
-    if w.shape != (N_PAPER_PARAMS,):
-        raise ValueError(f"expected {N_PAPER_PARAMS} or {N_PARAMS} reflex parameters, "
-                         f"got shape {w.shape}")
-    return np.concatenate([w, [r[2] for r in PLACEMENT_PARAMETERS]])
+    if w.ndim != 1 or w.shape[0] not in COMPLETABLE_LENGTHS:
+        raise ValueError(f"expected {', '.join(map(str, COMPLETABLE_LENGTHS))} reflex "
+                         f"parameters, got shape {w.shape}")
+    return np.concatenate([w, [r[2] for r in ALL_PARAMETERS[w.shape[0]:]]])
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
@@ -530,8 +551,10 @@ def excitations(
         :data:`VARIANT_GH2010_PLUS_PLACEMENT` (4): as 1 (``gh2010``), with those three terms
         added inside its swing ILI, GLU and HAM laws (HAM: in early swing, where gh2010 has
         none, and in landing), so that zero placement gains give ``gh2010`` exactly (D52).
+        :data:`VARIANT_GH2010_PUSHOFF` (5): as 4, with the constants ``C_LS_SOL`` and
+        ``C_LS_GAS`` added inside the SOL and GAS laws in late stance and liftoff (D53).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 4.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 5.
 
     Raises
     ------
@@ -589,8 +612,13 @@ def excitations(
 
         # (2), (3) SOL, GAS: stance phases incl. liftoff.
         if ph <= 2:
-            u_sol = _pos(w[Param.K_F_SOL] * f_sol)
-            u_gas = _pos(w[Param.K_F_GAS] * f_gas)
+            # variant 5: a constant push-off drive in late stance and liftoff (D53)
+            c_sol = c_gas = 0.0
+            if variant == VARIANT_GH2010_PUSHOFF and ph >= 1:
+                c_sol = w[Param.C_LS_SOL]
+                c_gas = w[Param.C_LS_GAS]
+            u_sol = _pos(w[Param.K_F_SOL] * f_sol + c_sol)
+            u_gas = _pos(w[Param.K_F_GAS] * f_gas + c_gas)
         else:
             u_sol = 0.0
             u_gas = 0.0
@@ -623,7 +651,7 @@ def excitations(
             p_ham = w[Param.K_P_HAM_SW] * (phi_err + w[Param.DPHI_HAM_SW])
             p_glu = w[Param.K_P_GLU_SW] * phi_err + w[Param.K_D_GLU_SW] * dphi
             p_ili = -w[Param.K_P_ILI_SW] * phi_err - w[Param.K_D_ILI_SW] * dphi
-        if variant != VARIANT_GH2010_PLUS_PLACEMENT:
+        if variant < VARIANT_GH2010_PLUS_PLACEMENT:
             add_ham = add_glu = add_ili = 0.0
         else:
             add_ham, add_glu, add_ili = p_ham, p_glu, p_ili

@@ -1,11 +1,12 @@
-"""Read and write the reflex parameters (the paper's ``w`` and the placement variant's) as a
-small text file.
+"""Read and write the reflex parameters (the paper's ``w`` and the later variants') as a small
+text file.
 
 Format: one ``name = value`` per line, in any order; ``#`` starts a comment (whole line or after
 the value); blank lines are ignored. Every one of the paper's 29 names
 (:data:`exogait.control.reflex.PAPER_PARAM_NAMES`) must appear exactly once, with a finite
-number; the ``gh2010_placement`` variant's 9 may appear (at most once each) and take their
-initial values when left out, so the parameter files of the other variants stay as they are.
+number; the placement variants' 9 and the ``gh2010_pushoff`` variant's 2 may appear (at most
+once each) and take their initial values when left out, so the parameter files of the other
+variants stay as they are.
 Angles are in rad in the reference (OpenSim) convention; see :mod:`exogait.control.reflex`.
 
 Errors are :class:`exogait.errors.ExogaitError` with a one-line message naming the file, the line
@@ -21,7 +22,14 @@ from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
-from exogait.control.reflex import INITIAL_PARAMS, PAPER_PARAM_NAMES, PARAM_NAMES, PARAM_UNITS
+from exogait.control.reflex import (
+    INITIAL_PARAMS,
+    PAPER_PARAM_NAMES,
+    PARAM_NAMES,
+    PARAM_UNITS,
+    PLACEMENT_PARAMETERS,
+    PUSHOFF_PARAMETERS,
+)
 from exogait.errors import ExogaitError
 
 #: bounds on a parameter file: its size and the magnitude of a value
@@ -82,10 +90,11 @@ def format_params(params: Mapping[str, float], header: str = "") -> str:
         for h in header.splitlines():
             lines.append(f"# {h}".rstrip())
         lines.append("")
-    names = PARAM_NAMES
-    if all(float(params.get(n, INITIAL_PARAMS[n])) == INITIAL_PARAMS[n]
-           for n in PARAM_NAMES[len(PAPER_PARAM_NAMES):]):
-        names = PAPER_PARAM_NAMES  # the placement variant's at their initial values: left out
+    names: list[str] = list(PAPER_PARAM_NAMES)
+    for table in (PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS):
+        # a variant's own table at its initial values is left out: older files read the same
+        if any(float(params.get(r[0], r[2])) != r[2] for r in table):
+            names += [r[0] for r in table]
     width = max(len(n) for n in names)
     for name in names:
         value = _fmt_value(float(params.get(name, INITIAL_PARAMS[name])))
@@ -137,7 +146,7 @@ def read_params(path: str | os.PathLike[str]) -> dict[str, float]:
     Returns
     -------
     dict[str, float]
-        Every parameter, in :data:`PARAM_NAMES` order (the placement variant's at their initial
+        Every parameter, in :data:`PARAM_NAMES` order (the later variants' at their initial
         values where the file leaves them out).
 
     Raises

@@ -167,12 +167,19 @@ VARIANT_BEFORE_PLACEMENT = "gh2010"
 
 
 def _resolve_variant(cfg: OptimizeConfig) -> None:
-    """Fix ``cfg.variant`` for a config from before the field (from its scenario)."""
+    """Fix ``cfg.variant`` for a config from before the field: the variant its overrides name
+    (``--set controller.variant=...``: what it ran), else its scenario's."""
     if cfg.variant is not None:
         return
     from exogait.scenario import load_scenario
 
-    v = load_scenario(cfg.scenario, cfg.overrides or {}).reflex_variant
+    over = cfg.overrides or {}
+    ctl = over.get("controller")
+    named = over.get("controller.variant", ctl.get("variant") if isinstance(ctl, dict) else None)
+    if named is not None:
+        cfg.variant = str(named)
+        return
+    v = load_scenario(cfg.scenario, over).reflex_variant
     if variant_param_names(v) != PAPER_PARAM_NAMES:
         v = VARIANT_BEFORE_PLACEMENT
     cfg.variant = v

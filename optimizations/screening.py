@@ -1,0 +1,42 @@
+"""Scoring a draw of some reflex parameters the way step 2 of ``exogait optimize`` would: the
+helper of the ``human5-screen.py`` and ``human6-screen.py`` records (run them from the
+repository root: ``python optimizations/NAME.py``, which puts this folder on the path)."""
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+import exogait
+from exogait.control import reflex as rf
+from exogait.model.loader import default_model_path
+from exogait.optimize.executors import evaluate_job
+from exogait.optimize.objectives import load_objective
+from exogait.simulation import load_params
+
+
+def scorer(scenario: str, objective: str, variant: str, params: str | None = None
+           ) -> tuple[np.ndarray, Callable[[dict[str, float]], dict]]:
+    """The start set and a function scoring it with some parameters changed.
+
+    The scenario runs with neural delays on and the controller ``variant``; ``params`` is a
+    parameter file or set name (default: the scenario's set). The function takes a mapping
+    name -> value, sets those in a copy of the start set and returns ``evaluate_job``'s result
+    (``J2``, each term, ``fell`` when any condition fell) for 20 s per condition.
+    """
+    over = {"controller": {"variant": variant, "delays": True}}
+    s = exogait.load_scenario(scenario, over)
+    w0, _ = load_params(params or scenario, s)
+    obj = load_objective(objective)
+
+    def j2(change: dict[str, float]) -> dict:
+        w = w0.copy()
+        for k, v in change.items():
+            w[rf.PARAM_NAMES.index(k)] = v
+        job = {"model": str(default_model_path()), "scenario": str(Path(s.source).resolve()),
+               "params": w.tolist(), "duration": 20.0, "mode": "fast", "weights": None,
+               "overrides": over, "objective_text": obj.text, "objective_source": objective,
+               "step": 2}
+        return evaluate_job(job)
+
+    return w0, j2
