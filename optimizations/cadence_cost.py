@@ -50,16 +50,19 @@ for d in sorted(here.glob(pattern)):
     keep = ts["time_s"] > 2.0
     per = {m: float(np.mean(ts[f"r_{m}_metabolic_rate_W"][keep])) for m in MUSCLES}
     rows.append((g.scalars["cadence_steps_per_min"], r.summary["cost_of_transport_J_per_kg_m"],
-                 scen.reflex_variant, d.name, per))
+                 scen.reflex_variant, d.name, per, Path(cfg.get("objective") or "").stem))
 rows.sort()
 print("| run | variant | cadence (steps/min) | CoT (J/(kg m)) | "
       + " | ".join(f"{m} (W)" for m in MUSCLES) + " |")
 print("| --- | --- | --- | --- | " + " | ".join("---" for _ in MUSCLES) + " |")
-for cad, cot, v, name, per in rows:
+for cad, cot, v, name, per, _ in rows:
     print(f"| `{name}` | {v} | {cad:.1f} | {cot:.2f} | "
           + " | ".join(f"{per[m]:.0f}" for m in MUSCLES) + " |")
-if len(rows) > 2:
-    c = np.array([(r[0], r[1]) for r in rows])
-    slope, icpt = np.polyfit(c[:, 0], c[:, 1], 1)
-    print(f"\nleast squares: CoT = {icpt:.2f} + {slope:.4f} x cadence "
-          f"(R = {np.corrcoef(c.T)[0, 1]:.2f}, {len(rows)} gaits)")
+print()
+for label, sel in (("all", rows),
+                   ("objective human_push only", [r for r in rows if r[5] == "human_push"])):
+    if len(sel) > 2:
+        c = np.array([(r[0], r[1]) for r in sel])
+        slope, icpt = np.polyfit(c[:, 0], c[:, 1], 1)
+        print(f"least squares, {label}: CoT = {icpt:.2f} + {slope:.4f} x cadence "
+              f"(R = {np.corrcoef(c.T)[0, 1]:.2f}, {len(sel)} gaits)")

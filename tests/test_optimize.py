@@ -158,7 +158,9 @@ class _FlatJ2:
 
     def map(self, jobs):
         def j2(w):
-            return 1.0 if self.flat else float(np.sum((w / self.w0 - 1.2) ** 2))
+            j = 1.0 if self.flat else float(np.sum((w / self.w0 - 1.2) ** 2))
+            assert np.isfinite(j), "a zero in w0: the bowl is NaN"  # keeps the tests meaningful
+            return j
         return [{"J1": -1.0, "J2": j2(np.asarray(j["params"])), "fell": False} for j in jobs]
 
 
@@ -166,7 +168,9 @@ def _restart_config(restarts):
     from exogait.control.reflex import INITIAL_PARAMS, params_to_array
     from exogait.optimize.runner import OptimizeConfig
 
-    w0 = params_to_array({**INITIAL_PARAMS, "C2_FEM": 0.1, "C1_ILI": 0.1})  # no zero entries
+    zero = {n: 0.1 for n, v in INITIAL_PARAMS.items() if v == 0.0}
+    w0 = params_to_array({**INITIAL_PARAMS, **zero})  # no zero entries (see _FlatJ2)
+    assert np.all(w0 != 0.0)
     return OptimizeConfig(scenario="-", model="-", init_params=w0.tolist(), init_source="-",
                           start_step=2, popsize=4, sigma=0.05, max_generations=400,
                           seed=7, restarts=restarts, variant="paper"), w0
@@ -232,7 +236,7 @@ def test_a_resumed_run_restarts_as_an_uninterrupted_one(tmp_path):
 
 
 def test_a_variant_searches_only_the_parameters_it_reads(tmp_path):
-    # gh2010_placement: CMA-ES moves its 29 parameters; the 9 its laws do not read keep w0
+    # gh2010_placement: CMA-ES moves its 29 parameters; the 11 its laws do not read keep w0
     from exogait.control import reflex as rf
     from exogait.optimize import space
     from exogait.optimize.runner import Optimizer
@@ -293,3 +297,13 @@ def test_a_checkpoint_from_before_the_variant_field_resumes_with_the_variant_it_
     assert opt.cfg.variant == "gh2010_placement" and opt.es.N == 29
     assert list(opt.active) == list(space.active_indices("gh2010_placement"))
     assert run_overrides(opt.cfg)["controller.variant"] == "gh2010_placement"
+
+
+def test_an_unknown_variant_in_an_old_checkpoint_config_is_a_one_line_error():
+    from exogait.errors import ExogaitError
+    from exogait.optimize.runner import _active
+
+    cfg, _ = _restart_config(restarts=0)
+    cfg.variant, cfg.overrides = None, {"controller.variant": "nope"}
+    with pytest.raises(ExogaitError, match="controller.variant = 'nope' is not one of paper"):
+        _active(cfg)

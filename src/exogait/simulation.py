@@ -205,7 +205,7 @@ class Simulation:
     model : Model
     scenario : Scenario
     params : ndarray or mapping, optional
-        Reflex parameters (all of ``PARAM_NAMES``, the paper's 29 alone, or name -> value);
+        Reflex parameters (all of ``PARAM_NAMES``, the first 29 or 38, or name -> value);
         the scenario's set when omitted.
     mode : {"fast", "paper"}
     muscle_control : {"reflex", "external"}

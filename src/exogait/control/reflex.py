@@ -340,8 +340,9 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     ----------
     d : Mapping[str, float]
         The paper's 29 names (:data:`PAPER_PARAM_NAMES`), each with a finite number, and any of
-        the ``gh2010_placement`` variant's (:data:`PLACEMENT_PARAMETERS`); one of those left out
-        takes its initial value, so a parameter set of the other variants reads unchanged.
+        the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`); one of
+        those left out takes its initial value, so a parameter set of the other variants reads
+        unchanged.
 
     Returns
     -------
@@ -389,8 +390,8 @@ def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
-    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; the paper's 29 alone are extended by
-    :func:`complete_params`) to a name -> value dict."""
+    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29 or 38 is
+    extended by :func:`complete_params`) to a name -> value dict."""
     w = complete_params(w)
     return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}
 

@@ -44,7 +44,8 @@ exogait reflex parameters: the 29 parameters w of the paper's eqs. (1)-(8).
 Initial values: Geyer & Herr (2010) as in SCONE's ControllerGH2010 (decisions.md D17).
 
 Format: one 'name = value' per line; '#' starts a comment. All 29 names are required
-(the gh2010_placement variant's 9 more are optional: initial values when left out).
+(the placement variants' 9 and the gh2010_pushoff variant's 2 more are optional:
+initial values when left out).
 Units: SI. Gains K_L*, K_F* and constants C* are dimensionless (normalized lengths
 l_M/l_opt and forces F_T/F_opt; excitations in [0, 1]); K_q* in 1/rad; K_dq* in s/rad;
 l0_* are normalized fiber lengths l_M/l_opt. All gains are positive; the equations carry signs.
@@ -69,8 +70,9 @@ def format_params(params: Mapping[str, float], header: str = "") -> str:
     Parameters
     ----------
     params : Mapping[str, float]
-        The paper's 29 parameter names, each with a finite number, and any of the placement
-        variant's (initial values when left out; written only when one differs from it).
+        The paper's 29 parameter names, each with a finite number, and any of the later
+        variants' (initial values when left out; a table is written only when one of its
+        values differs from its initial value).
     header : str
         Free text written as ``#`` comment lines at the top (may span lines).
 
@@ -115,8 +117,8 @@ def initial_params() -> dict[str, float]:
 
 
 def _validate_mapping(params: Mapping[str, float], where: str) -> None:
-    """Raise ExogaitError unless ``params`` has the paper's 29 names (and maybe the placement
-    variant's) with finite numbers."""
+    """Raise ExogaitError unless ``params`` has the paper's 29 names (and maybe the later
+    variants') with finite numbers."""
     for name in params:
         if name not in PARAM_NAMES:
             raise ExogaitError(f"{where}: unknown parameter {name!r} = {params[name]!r}")
@@ -224,8 +226,9 @@ def write_params(
     path : str or os.PathLike
         Destination file; its directory must exist.
     params : Mapping[str, float]
-        The paper's 29 parameter names, each with a finite number, and any of the placement
-        variant's (initial values when left out; written only when one differs from it).
+        The paper's 29 parameter names, each with a finite number, and any of the later
+        variants' (initial values when left out; a table is written only when one of its
+        values differs from its initial value).
     header : str
         Free text written as ``#`` comment lines at the top.
 

@@ -1,4 +1,5 @@
-"""The two-step CMA-ES optimisation of the 29 reflex parameters (paper sec. 3.1).
+"""The two-step CMA-ES optimisation of the reflex parameters (paper sec. 3.1: its 29; a
+controller variant's own parameters where it reads more).
 
 pycma's ask/tell loop. Step 1 minimises J1 until a particle reaches J1 < 0 (it walked further
 than psi); that particle starts step 2, which minimises J2 (see :mod:`.objective`). The run ends
@@ -37,6 +38,7 @@ from exogait import __version__
 from exogait.control.reflex import (
     PAPER_PARAM_NAMES,
     PARAM_NAMES,
+    VARIANTS,
     complete_params,
     variant_param_names,
 )
@@ -177,6 +179,9 @@ def _resolve_variant(cfg: OptimizeConfig) -> None:
     ctl = over.get("controller")
     named = over.get("controller.variant", ctl.get("variant") if isinstance(ctl, dict) else None)
     if named is not None:
+        if named not in VARIANTS:
+            raise ExogaitError(f"checkpoint config: controller.variant = {named!r} is not one "
+                               f"of {', '.join(VARIANTS)}")
         cfg.variant = str(named)
         return
     v = load_scenario(cfg.scenario, over).reflex_variant
@@ -280,7 +285,7 @@ class Optimizer:
         self.cfg = cfg
         self.out = out
         self.executor = executor_factory(cfg)
-        self.w0 = complete_params(cfg.init_params)  # a checkpoint from before: the paper's 29
+        self.w0 = complete_params(cfg.init_params)  # a checkpoint from before: 29 or 38
         self.active = _active(cfg)
         self.state = state
         self.es = payload["es"]
