@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import exogait
 from exogait.control import reflex as rf
 from exogait.control.phases import EARLY_STANCE, EARLY_SWING, LANDING, LATE_STANCE, LIFTOFF
 from exogait.errors import ExogaitError
@@ -524,3 +525,14 @@ def test_new_history_validates() -> None:
         rf.new_history(np.zeros(3), (1, 1, 1))
     hist, head = rf.new_history(sensors(), (4, 2, 1))
     assert hist.shape == (5, rf.N_SENSORS) and np.all(hist == sensors())
+
+
+def test_a_parameter_vector_of_another_length_is_a_one_line_error() -> None:
+    from exogait.simulation import Simulation
+
+    model, scen = exogait.load_model(), exogait.load_scenario("flat-1.0")
+    for n in rf.COMPLETABLE_LENGTHS:  # 29, 38 and 40 values complete to all of w
+        w = np.array([r[2] for r in rf.ALL_PARAMETERS[:n]])
+        assert Simulation(model, scen, w).params.shape == (rf.N_PARAMS,)
+    with pytest.raises(ExogaitError, match=r"params: expected 29, 38, 40 .* shape \(30,\)"):
+        Simulation(model, scen, np.zeros(30))

@@ -236,11 +236,10 @@ class Simulation:
         elif isinstance(params, Mapping):
             params = reflex.params_to_array(params)
         self.params = np.array(params, dtype=np.float64)
-        if self.params.ndim != 1 or self.params.shape[0] not in reflex.COMPLETABLE_LENGTHS:
-            n = ", ".join(map(str, reflex.COMPLETABLE_LENGTHS))
-            raise ExogaitError(f"params: expected {n} reflex parameters, got shape "
-                               f"{self.params.shape}")
-        self.params = reflex.complete_params(self.params)  # a vector of the older tables
+        try:
+            self.params = reflex.complete_params(self.params)  # a vector of the older tables
+        except ValueError as e:
+            raise ExogaitError(f"params: {e}") from None
         self.model_data = model
         self.scenario = scenario
         self.mode = mode

@@ -171,7 +171,9 @@ PUSHOFF_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
 PAPER_PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in REFLEX_PARAMETERS)
 """The paper's 29 reflex parameters, the first entries of ``w``."""
 N_PAPER_PARAMS = len(REFLEX_PARAMETERS)
-ALL_PARAMETERS = REFLEX_PARAMETERS + PLACEMENT_PARAMETERS + PUSHOFF_PARAMETERS
+PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS)
+"""The parameter tables in ``w`` order: the paper's, then each later variant's own."""
+ALL_PARAMETERS = tuple(row for table in PARAMETER_TABLES for row in table)
 N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
 """Length of ``w`` before the push-off parameters (the paper's 29 and the placement 9)."""
 PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in ALL_PARAMETERS)
@@ -373,7 +375,8 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     return w
 
 
-COMPLETABLE_LENGTHS: tuple[int, ...] = (N_PAPER_PARAMS, N_PLACEMENT_PARAMS, N_PARAMS)
+COMPLETABLE_LENGTHS: tuple[int, ...] = tuple(
+    sum(len(t) for t in PARAMETER_TABLES[:k]) for k in range(1, len(PARAMETER_TABLES) + 1))
 """Lengths of a ``w`` vector :func:`complete_params` accepts: the paper's 29, with the placement
 parameters (38, the records before the push-off variant), and all of them."""
 

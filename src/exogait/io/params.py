@@ -27,8 +27,7 @@ from exogait.control.reflex import (
     PAPER_PARAM_NAMES,
     PARAM_NAMES,
     PARAM_UNITS,
-    PLACEMENT_PARAMETERS,
-    PUSHOFF_PARAMETERS,
+    PARAMETER_TABLES,
 )
 from exogait.errors import ExogaitError
 
@@ -93,7 +92,7 @@ def format_params(params: Mapping[str, float], header: str = "") -> str:
             lines.append(f"# {h}".rstrip())
         lines.append("")
     names: list[str] = list(PAPER_PARAM_NAMES)
-    for table in (PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS):
+    for table in PARAMETER_TABLES[1:]:
         # a variant's own table at its initial values is left out: older files read the same
         if any(float(params.get(r[0], r[2])) != r[2] for r in table):
             names += [r[0] for r in table]
