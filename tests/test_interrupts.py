@@ -293,3 +293,39 @@ def test_worker_dies_with_a_killed_parent(tmp_path, sig):
     while any(alive(k) for k in kids) and time.time() - t0 < 5:
         time.sleep(0.1)
     assert not any(alive(k) for k in kids)
+
+
+def _echo_chunk(jobs):
+    """Stands in for evaluate_chunk: the pool's workers only have to start."""
+    return [dict(j) for j in jobs]
+
+
+def test_signal_while_the_pool_forks_its_workers_is_not_lost():
+    """A SIGTERM that lands while the local pool forks its workers (in the parent's after-fork
+    hooks, where Python prints "Exception ignored" and drops an exception) is kept and raised
+    once the workers are started, not lost with the run left running or hung."""
+
+    def fn():
+        from exogait import interrupts
+        from exogait.optimize import executors
+
+        signal.alarm(60)  # a hang ends the child by SIGALRM, not the test run
+        interrupts.install()
+        executors.evaluate_chunk = _echo_chunk
+        armed = [True]
+
+        def after_fork_in_parent():
+            if armed[0]:
+                armed[0] = False
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(1000):  # Python runs the handler here, inside the hook
+                    pass
+
+        os.register_at_fork(after_in_parent=after_fork_in_parent)
+        ex = executors.LocalExecutor(2)
+        try:
+            ex.map([{"k": k} for k in range(4)])
+        finally:
+            ex.close(kill=True)
+
+    assert in_fork(fn) == EXPECTED_STATUS[signal.SIGTERM]

@@ -33,6 +33,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from exogait.errors import EnvironmentFailure, ExogaitError
+from exogait.interrupts import critical
 
 _CACHE: dict[tuple, Any] = {}
 #: times a generation's unfinished jobs are submitted to a rebuilt pool after worker deaths
@@ -232,8 +233,11 @@ class LocalExecutor:
                        if any(results[i] is None for i in range(*c))]
             if not pending:
                 break
-            pool = self._get()
-            futs = {c: pool.submit(evaluate_chunk, jobs[c[0]:c[1]]) for c in pending}
+            # the pool forks its workers here; a signal raised inside the fork's after-fork
+            # hooks would be dropped ("Exception ignored"), so it is deferred to the block's end
+            with critical():
+                pool = self._get()
+                futs = {c: pool.submit(evaluate_chunk, jobs[c[0]:c[1]]) for c in pending}
             try:
                 for c, f in futs.items():
                     results[c[0]:c[1]] = f.result()
