@@ -2,8 +2,9 @@
 
 The CLI installs :func:`install`; then Ctrl-C or SIGTERM raises
 :class:`exogait.errors.Interrupted` in the main thread, except while a :func:`critical` block
-runs (committing a generation's files): there the signal is remembered and raised when the
-block ends, so a commit is never half done.
+runs (committing a generation's files, or the local pool forking its workers): there the
+signal is remembered and raised when the block ends, so a commit is never half done and a
+signal is not dropped inside the fork's after-fork hooks.
 """
 
 from __future__ import annotations
