@@ -199,7 +199,10 @@ def main() -> None:
              + " | ".join(speed_cell(n) for n in rows) + " |")
     L += ["", "Verdicts in parentheses: the targets are for flat ground; uphill they are shown "
           "for information. What was tried for the targets missed, and what we believe blocks "
-          "them: `optimizations/README.md` (\"What is still missed\").", "",
+          "them: `optimizations/README.md` (\"What is still missed\"). Cadence here is 120 "
+          "over the right leg's mean stride time (the cycles after 2 s); the trends table "
+          "below counts both legs' heel strikes over the analysed span, so the two can differ "
+          "by a few tenths of a step per minute.", "",
           "## Joint angles against adults (Fukuchi et al. 2018)", "",
           f"R and RMS error of the cycle-averaged angle; target RMS <= {RMS_TARGET_DEG:g} deg "
           "on flat ground.", "",
