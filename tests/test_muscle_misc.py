@@ -135,8 +135,7 @@ def test_recorded_metabolic_parts_are_the_models_terms(model):
     """The recorded heat and work columns are the terms of ``metabolic_rate`` at each row: they
     sum to the rate, the activation heat follows the excitation alone, the shortening heat the
     fibre force and speed, the work rate is zero whenever the fibre lengthens, and no part is
-    negative (beyond round-off: the fibre force
-    of a slack muscle is zero to 1e-15 N)."""
+    negative (beyond round-off: the fibre force of a slack muscle is zero to 1e-15 N)."""
     import exogait
     from exogait.dynamics.system import make_params
     from exogait.model.loader import MUSCLES

@@ -275,4 +275,3 @@ def robustness(model, name: str, params: np.ndarray, duration: float,
         out[label] = "walks" if not r.summary["fell"] and t >= duration - 1e-9 else \
             f"falls at {t:.1f} s"
     return out
-
