@@ -8,30 +8,68 @@ fibres per kg and metre, ankle plantarflexion at toe-off, the second vertical GR
 stance knee peak, the flat-ground targets missed (of ``exogait.analysis.human.TARGETS``), and
 how many of the four robustness cases (slope -3 / +3 %, push +-50 N at 5 s) it walks.
 
-Usage: python optimizations/record_card.py FOLDER [FOLDER ...]
+With ``--work`` it prints instead where the positive joint work comes from: the cost of
+transport, the cadence, the positive work of the right leg's hip, knee and ankle muscle moments
+over the stride (J/(kg m)), and each joint's share of the positive stance work
+(``exogait.analysis.human.joint_work``), next to adults' shares on level ground (Montgomery &
+Grabowski 2018).
+
+Usage: python optimizations/record_card.py [--work] FOLDER [FOLDER ...]
 """
 
 import sys
 from pathlib import Path
 
-from screening import record_scenario
+from screening import simulate_best
 
 import exogait
-from exogait.analysis.human import fibre_work, gait_measures, robustness, verdicts
+from exogait.analysis.human import (
+    STANCE_POSITIVE_WORK_SHARE,
+    fibre_work,
+    gait_measures,
+    joint_work,
+    robustness,
+    verdicts,
+)
 
 model = exogait.load_model()
 bw = model.total_mass * model.gravity
 
+JOINTS = ("hip", "knee", "ankle")
+
+
+def work_card(folders: list[str]) -> None:
+    """The ``--work`` table."""
+    adults = " / ".join(f"{STANCE_POSITIVE_WORK_SHARE[j]:.2f}" for j in JOINTS)
+    print("| run | CoT | cadence | hip + (J/(kg m)) | knee + | ankle + | stance share hip / "
+          f"knee / ankle (adults {adults}) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for arg in folders:
+        folder = Path(arg)
+        r = simulate_best(folder, model)[3]
+        if r.summary["fell"]:
+            print(f"| `{folder.name}` | falls at {r.summary['simulated_time_s']:.1f} s |"
+                  + " |" * 5)
+            continue
+        g = gait_measures(r.timeseries, model.human_mass, bw, human_mass=model.human_mass)
+        jw = joint_work(r.timeseries, model.human_mass)
+        shares = " / ".join(f"{jw[f'{j}_stance_positive_share']:.2f}" for j in JOINTS)
+        print(f"| `{folder.name}` | {r.summary['cost_of_transport_J_per_kg_m']:.2f} | "
+              f"{g.scalars['cadence_steps_per_min']:.1f} | "
+              + " | ".join(f"{jw[f'{j}_positive_J_per_kg_m']:.3f}" for j in JOINTS)
+              + f" | {shares} |")
+
+
+if sys.argv[1:2] == ["--work"]:
+    work_card(sys.argv[2:])
+    sys.exit(0)
 
 print("| run | J2 (recorded) | cadence | CoT | + fibre work (J/(kg m)) | PF toe-off (deg) | "
       "2nd GRF peak (BW) | stance knee (deg) | targets missed | robust (of 4) |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 for arg in sys.argv[1:]:
     folder = Path(arg)
-    name, over, _ = record_scenario(folder)
-    scen = exogait.load_scenario(name, over)
-    w, _ = exogait.load_params(str(folder / "best.params"), scen)
-    r = exogait.simulate(model, scen, w, duration=20.0)
+    name, over, w, r = simulate_best(folder, model)
     with (folder / "history.csv").open() as f:
         rows = [r.split(",") for r in f.read().splitlines()]
     col = {k: i for i, k in enumerate(rows[0])}

@@ -1,7 +1,8 @@
 """Helpers of the scripts in this folder (run them from the repository root: ``python
 optimizations/NAME.py``, which puts this folder on the path): scoring a draw of some reflex
 parameters the way step 2 of ``exogait optimize`` would (``human5-screen.py``,
-``human6-screen.py``), and the scenario a record ran (``cadence_cost.py``, ``record_card.py``)."""
+``human6-screen.py``), the scenario a record ran (``cadence_cost.py``) and its best gait
+simulated again (``record_card.py``)."""
 
 import json
 from collections.abc import Callable
@@ -55,3 +56,14 @@ def record_scenario(folder: Path) -> tuple[str, dict, str]:
         _active(run)
         over["controller.variant"] = run.variant
     return Path(cfg["scenario"]).stem, over, Path(cfg.get("objective") or "").stem
+
+
+def simulate_best(folder: Path, model, duration: float = 20.0):
+    """A record's ``best.params`` simulated again in the scenario it ran.
+
+    Returns ``(scenario name, scenario overrides, reflex parameters, SimResult)``.
+    """
+    name, over, _ = record_scenario(folder)
+    scen = exogait.load_scenario(name, over)
+    w, _ = exogait.load_params(str(folder / "best.params"), scen)
+    return name, over, w, exogait.simulate(model, scen, w, duration=duration)

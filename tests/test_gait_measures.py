@@ -161,3 +161,39 @@ def test_fibre_work_of_a_known_power_pattern():
     assert out["efficiency"] == pytest.approx(pos / energy, rel=1e-12)
     with pytest.raises(ValueError, match="no samples"):
         fibre_work(table, MASS, l_opt, alpha_opt, after_s=100.0)
+
+
+def test_joint_work_of_a_known_power_pattern():
+    """Hip: +20 W in stance, -10 W in swing; knee: -7 W in stance; ankle: +10 W in stance;
+    stance is where the foot carries more than 20 N (the first 60 % of each cycle)."""
+    from exogait.analysis.human import joint_work
+
+    n = int(round(N_CYCLES * CYCLE_S / DT)) + 1
+    t = np.arange(n) * DT
+    stance = ((t / CYCLE_S) % 1.0) < 0.6
+    table = {"time_s": t, "com_x_m": SPEED * t,
+             "r_heel_grf_normal_N": np.where(stance, 400.0, 0.0),
+             "r_toe_grf_normal_N": np.where(stance, 0.0, 15.0)}   # under the threshold
+    vel = math.degrees(1.0)  # 1 rad/s, in deg/s
+    powers = {"hip": np.where(stance, 20.0, -10.0), "knee": np.where(stance, -7.0, 0.0),
+              "ankle": np.where(stance, 10.0, 0.0)}
+    for j, p in powers.items():
+        # a moment against the velocity's sign where the power is negative
+        table[f"r_{j}_velocity_deg_s"] = np.full(n, -vel)
+        table[f"r_{j}_torque_Nm"] = -p
+    out = joint_work(table, MASS, after_s=1.0)
+    keep = t > 1.0
+    per = DT / (MASS * SPEED * (t[keep][-1] - t[keep][0]))
+    n_st = np.count_nonzero(stance & keep)
+    n_sw = np.count_nonzero(~stance & keep)
+    assert out["hip_positive_J_per_kg_m"] == pytest.approx(20.0 * n_st * per, rel=1e-12)
+    assert out["hip_negative_J_per_kg_m"] == pytest.approx(-10.0 * n_sw * per, rel=1e-12)
+    assert out["hip_stance_negative_J_per_kg_m"] == 0.0
+    assert out["knee_stance_negative_J_per_kg_m"] == pytest.approx(-7.0 * n_st * per, rel=1e-12)
+    assert out["knee_positive_J_per_kg_m"] == 0.0
+    assert out["ankle_stance_positive_J_per_kg_m"] == pytest.approx(10.0 * n_st * per, rel=1e-12)
+    assert out["hip_stance_positive_share"] == pytest.approx(2.0 / 3.0, rel=1e-12)
+    assert out["ankle_stance_positive_share"] == pytest.approx(1.0 / 3.0, rel=1e-12)
+    assert out["knee_stance_positive_share"] == 0.0
+    with pytest.raises(ValueError, match="no samples"):
+        joint_work(table, MASS, after_s=100.0)

@@ -194,6 +194,18 @@ def angle_errors(g: GaitMeasures) -> dict[str, tuple[float, float]]:
     return out
 
 
+def _per_kg_metre(table: dict[str, np.ndarray], human_mass: float, after_s: float,
+                  who: str) -> tuple[np.ndarray, float]:
+    """The samples after ``after_s`` and the factor that turns a sum of their powers (W)
+    into work per kg of the human and per metre the centre of mass covered (J/(kg m))."""
+    t = table["time_s"]
+    keep = t > after_s
+    if np.count_nonzero(keep) < 2:
+        raise ValueError(f"{who}: no samples after {after_s} s")
+    x = table["com_x_m"][keep]
+    return keep, float(t[1] - t[0]) / (human_mass * float(x[-1] - x[0]))
+
+
 def fibre_work(table: dict[str, np.ndarray], human_mass: float, l_opt: np.ndarray,
                alpha_opt: np.ndarray, after_s: float = 2.0) -> dict[str, float]:
     """Mechanical work of the muscle fibres per kg of the human and per metre walked.
@@ -218,13 +230,7 @@ def fibre_work(table: dict[str, np.ndarray], human_mass: float, l_opt: np.ndarra
         both legs, ``efficiency`` (positive work over the metabolic energy of the same
         samples), and ``<M>_positive_J_per_kg_m`` of each right-leg muscle ``M``.
     """
-    t = table["time_s"]
-    keep = t > after_s
-    if np.count_nonzero(keep) < 2:
-        raise ValueError(f"fibre_work: no samples after {after_s} s")
-    dt = float(t[1] - t[0])
-    x = table["com_x_m"][keep]
-    per_m = 1.0 / (human_mass * float(x[-1] - x[0]))
+    keep, per_m = _per_kg_metre(table, human_mass, after_s, "fibre_work")
     out = {"positive_J_per_kg_m": 0.0, "negative_J_per_kg_m": 0.0}
     energy = 0.0
     for k_side, side in enumerate(("r", "l")):
@@ -234,13 +240,60 @@ def fibre_work(table: dict[str, np.ndarray], human_mass: float, l_opt: np.ndarra
             sin_a = np.clip(l_opt[mu] * np.sin(alpha_opt[mu]) / l_m, 0.0, 1.0)
             f_m = table[f"{side}_{m}_force_N"][keep] / np.sqrt(1.0 - sin_a ** 2)
             p = -f_m * table[f"{side}_{m}_fiber_velocity_m_s"][keep]
-            pos = float(np.sum(np.clip(p, 0.0, None))) * dt * per_m
+            pos = float(np.sum(np.clip(p, 0.0, None))) * per_m
             out["positive_J_per_kg_m"] += pos
-            out["negative_J_per_kg_m"] += float(np.sum(np.clip(p, None, 0.0))) * dt * per_m
-            energy += float(np.sum(table[f"{side}_{m}_metabolic_rate_W"][keep])) * dt * per_m
+            out["negative_J_per_kg_m"] += float(np.sum(np.clip(p, None, 0.0))) * per_m
+            energy += float(np.sum(table[f"{side}_{m}_metabolic_rate_W"][keep])) * per_m
             if side == "r":
                 out[f"{m}_positive_J_per_kg_m"] = pos
     out["efficiency"] = out["positive_J_per_kg_m"] / energy if energy > 0 else math.nan
+    return out
+
+
+#: Share of each joint in one leg's positive joint work over stance on level ground, adults at
+#: 1.00-1.50 m/s (Montgomery & Grabowski 2018, R. Soc. Open Sci. 5:180550, abstract: the
+#: ratios did not change with speed). For validation only.
+STANCE_POSITIVE_WORK_SHARE = {"ankle": 0.42, "knee": 0.22, "hip": 0.33}
+
+#: a foot carries weight (stance) while its normal force exceeds this (as ``stance_percent``)
+STANCE_FORCE_N = 20.0
+
+
+def joint_work(table: dict[str, np.ndarray], human_mass: float, side: str = "r",
+               after_s: float = 2.0) -> dict[str, float]:
+    """Work of the muscle moments at the hip, knee and ankle of one leg, per kg and metre.
+
+    The power at a joint is its muscle moment times its angular velocity (both in the clinical
+    sign of the recorded columns, ``<side>_<joint>_torque_Nm`` and ``_velocity_deg_s``), as an
+    inverse-dynamics joint power is; the knee-limit torque is not a muscle's and is left out.
+    Positive and negative parts are integrated separately over the samples after ``after_s``
+    and divided by ``human_mass`` and the distance the centre of mass covered; each is given
+    over the whole stride and over stance (the foot's normal force above
+    :data:`STANCE_FORCE_N`), with each joint's share of the leg's positive stance work.
+
+    Returns
+    -------
+    dict
+        ``<joint>_positive_J_per_kg_m``, ``<joint>_negative_J_per_kg_m`` (<= 0),
+        ``<joint>_stance_positive_J_per_kg_m``, ``<joint>_stance_negative_J_per_kg_m`` and
+        ``<joint>_stance_positive_share`` for ``joint`` in hip, knee, ankle.
+    """
+    keep, per_m = _per_kg_metre(table, human_mass, after_s, "joint_work")
+    load = table[f"{side}_heel_grf_normal_N"][keep] + table[f"{side}_toe_grf_normal_N"][keep]
+    stance = load > STANCE_FORCE_N
+    out: dict[str, float] = {}
+    for j in ("hip", "knee", "ankle"):
+        p = (table[f"{side}_{j}_torque_Nm"][keep]
+             * table[f"{side}_{j}_velocity_deg_s"][keep] * DEG)
+        for key, sel in (("", np.ones_like(stance)), ("stance_", stance)):
+            out[f"{j}_{key}positive_J_per_kg_m"] = \
+                float(np.sum(np.clip(p[sel], 0.0, None))) * per_m
+            out[f"{j}_{key}negative_J_per_kg_m"] = \
+                float(np.sum(np.clip(p[sel], None, 0.0))) * per_m
+    total = sum(out[f"{j}_stance_positive_J_per_kg_m"] for j in ("hip", "knee", "ankle"))
+    for j in ("hip", "knee", "ankle"):
+        out[f"{j}_stance_positive_share"] = (out[f"{j}_stance_positive_J_per_kg_m"] / total
+                                             if total > 0 else math.nan)
     return out
 
 
