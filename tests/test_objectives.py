@@ -156,6 +156,9 @@ def test_conditions_combine():
     assert out["J2"] == 1.0 and out["fell"] and out["J2_up3"] == 1.0
 
 
+EFFORT = '[[term]]\nname = "a"\ntype = "effort"\nweight = 1\n'
+
+
 @pytest.mark.parametrize("text,match", [
     ('name = "x"\n', "term: expected one or more"),
     ('[[term]]\nname = "a"\ntype = "rnage"\nweight = 1\n', "did you mean 'range'"),
@@ -165,6 +168,9 @@ def test_conditions_combine():
     ('[[term]]\nname = "a"\ntype = "range"\nquantity = "hip_flexion"\nrange = [5, 1]\n'
      'weight = 1\n', "lower <= upper"),
     ('combine = "best"\n[[term]]\nname = "a"\ntype = "effort"\nweight = 1\n', "combine"),
+    (EFFORT + '[[condition]]\nname = "n"\nreseed = 1\n'
+     'set = { noise = { excitation_sd = 0.01 } }\n', "reseed: expected true or false"),
+    (EFFORT + '[[condition]]\nname = "n"\nreseed = true\n', "reseed: needs motor noise"),
 ])
 def test_bad_objective_files_are_one_line(tmp_path, text, match):
     p = tmp_path / "o.toml"
@@ -172,3 +178,24 @@ def test_bad_objective_files_are_one_line(tmp_path, text, match):
     with pytest.raises(ExogaitError, match=match) as e:
         load_objective(p)
     assert "\n" not in str(e.value)
+
+
+def test_a_reseeded_condition_draws_new_noise_each_generation(tmp_path):
+    """Seed plus generation, in either way of writing the noise; none without a generation
+    (one evaluation); conditions without ``reseed`` keep theirs."""
+    from exogait.optimize.objectives import condition_overrides
+
+    p = tmp_path / "o.toml"
+    p.write_text(EFFORT + '[[condition]]\nname = "table"\nreseed = true\n'
+                 'set = { noise = { excitation_sd = 0.01, seed = 7 } }\n'
+                 '[[condition]]\nname = "dotted"\nreseed = true\n'
+                 'set = { "noise.excitation_cv" = 0.2 }\n'
+                 '[[condition]]\nname = "frozen"\n'
+                 'set = { noise = { excitation_sd = 0.01, seed = 7 } }\n')
+    table, dotted, frozen = load_objective(p).conditions
+    assert table.reseed and dotted.reseed and not frozen.reseed
+    assert condition_overrides(table, 0.0, 5)["noise"] == {"excitation_sd": 0.01, "seed": 12}
+    assert condition_overrides(table, 0.0)["noise"]["seed"] == 7
+    assert condition_overrides(dotted, 0.0, 5)["noise.seed"] == 5
+    assert "noise.seed" not in condition_overrides(dotted, 0.0)
+    assert condition_overrides(frozen, 0.0, 5)["noise"]["seed"] == 7

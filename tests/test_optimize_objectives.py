@@ -66,3 +66,59 @@ def test_bad_options_are_one_line(tmp_path, kw, match):
         run_optimize(out_dir=tmp_path / "x", **{**KW, **kw})
     assert "\n" not in str(e.value)
     assert not (tmp_path / "x").exists()
+
+
+NOISY = """name = "noisy"
+[[term]]
+name = "effort"
+type = "effort"
+weight = 1.0
+[[term]]
+name = "vel"
+type = "speed"
+weight = 100.0
+[[condition]]
+name = "noise"
+{reseed}
+set = {{ noise = {{ excitation_sd = 0.05, seed = {seed} }} }}
+"""
+
+
+def _job(text, generation=None):
+    from exogait.model.loader import default_model_path
+    from exogait.scenario import load_scenario
+    from exogait.simulation import load_params
+
+    scen = load_scenario("flat-1.0")
+    w, _ = load_params("flat-1.0", scen)
+    job = {"model": str(default_model_path()), "scenario": scen.source, "params": w.tolist(),
+           "duration": 0.3, "mode": "fast", "weights": None, "overrides": None,
+           "objective_text": text, "objective_source": "noisy.toml", "step": 2}
+    if generation is not None:
+        job["generation"] = generation
+    return job
+
+
+def test_reseeded_noise_is_the_seed_plus_the_generation():
+    from exogait.optimize.executors import evaluate_job
+
+    fresh = NOISY.format(reseed="reseed = true", seed=3)
+    g1 = evaluate_job(_job(fresh, 1))["J2"]
+    assert evaluate_job(_job(fresh, 1))["J2"] == g1  # the same generation: the same draws
+    assert evaluate_job(_job(fresh, 2))["J2"] != g1
+    frozen = NOISY.format(reseed="", seed=4)  # what generation 1 of seed 3 draws
+    assert evaluate_job(_job(frozen, 1))["J2"] == g1
+    assert evaluate_job(_job(frozen, 2))["J2"] == g1  # no reseed: the generation is ignored
+    assert evaluate_job(_job(fresh))["J2"] == evaluate_job(_job(NOISY.format(reseed="",
+                                                                               seed=3)))["J2"]
+
+
+def test_a_reseeded_run_resumes_to_the_same_result(tmp_path):
+    obj = tmp_path / "noisy.toml"
+    obj.write_text(NOISY.format(reseed="reseed = true", seed=3))
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    run_optimize(out_dir=whole, objective=str(obj), **{**KW, "max_generations": 3})
+    run_optimize(out_dir=part, objective=str(obj), **KW)
+    run_optimize(out_dir=None, objective=str(obj), **{**KW, "max_generations": 3,
+                                                      "resume_dir": part})
+    assert (whole / "history.csv").read_bytes() == (part / "history.csv").read_bytes()

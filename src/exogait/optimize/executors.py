@@ -60,7 +60,7 @@ def _setup(job: dict[str, Any]):
         model = load_model(job["model"])
         base = load_scenario(job["scenario"], over)
         if text is None:
-            _CACHE[key] = (model, [base], None)
+            _CACHE[key] = (model, [base], None, 0.0)
         else:
             obj = objective_from_text(text, job.get("objective_source", "objective.toml"))
             if job.get("weights"):
@@ -70,8 +70,15 @@ def _setup(job: dict[str, Any]):
             grade = 100.0 * math.tan(base.slope)
             scens = [load_scenario(job["scenario"], {**over, **condition_overrides(c, grade)})
                      for c in obj.conditions]
-            _CACHE[key] = (model, scens, obj)
-    return _CACHE[key]
+            _CACHE[key] = (model, scens, obj, grade)
+    model, scens, obj, grade = _CACHE[key]
+    gen = job.get("generation")
+    if obj is not None and gen is not None and any(c.reseed for c in obj.conditions):
+        # a condition with fresh noise each generation (D55): its scenario for this one
+        scens = [load_scenario(job["scenario"],
+                               {**over, **condition_overrides(c, grade, int(gen))})
+                 if c.reseed else sc for sc, c in zip(scens, obj.conditions, strict=True)]
+    return model, scens, obj
 
 
 def _conditions(job, scens, obj):

@@ -28,6 +28,11 @@ is evaluated in::
     slope_offset_percent = 2.0  # added to the scenario's slope
     set = { "controller.delays" = true }   # any dotted scenario key
 
+    [[condition]]
+    name = "noise"
+    set = { noise = { excitation_sd = 0.01, seed = 1 } }
+    reseed = true               # fresh noise each generation: seed + generation number
+
 Term types: ``speed`` (eq. 36), ``mean_speed`` ((distance / time - v_target)^2), ``effort``
 (metabolic energy per kg and metre walked, eq. 39; ``mass = "total"`` as the paper or
 ``"human"``), ``ankle`` (eq. 37), ``grf`` (eq. 38), ``knee_limit`` (our knee-limit term,
@@ -54,7 +59,7 @@ TERM_TYPES = ("speed", "mean_speed", "effort", "ankle", "grf", "knee_limit", "ra
 _TERM_KEYS = {"name", "type", "weight", "fall_penalty", "mass", "quantity", "range", "penalty",
               "start"}
 _TOP_KEYS = {"name", "description", "combine", "term", "condition"}
-_CONDITION_KEYS = {"name", "slope_offset_percent", "set", "duration"}
+_CONDITION_KEYS = {"name", "slope_offset_percent", "set", "duration", "reseed"}
 
 
 @dataclass(frozen=True)
@@ -88,6 +93,8 @@ class Condition:
     slope_offset_percent: float = 0.0
     set: dict[str, Any] = field(default_factory=dict)
     duration: float | None = None
+    #: draw the motor noise afresh each generation (its seed plus the generation number)
+    reseed: bool = False
 
 
 @dataclass(frozen=True)
@@ -284,17 +291,38 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
     if not isinstance(sets, dict):
         raise _fail(where, prefix + "set", "expected a table of dotted scenario keys")
     dur = c.get("duration")
+    reseed = c.get("reseed", False)
+    if not isinstance(reseed, bool):
+        raise _fail(where, prefix + "reseed", f"expected true or false, got {reseed!r}")
+    if reseed and not any(k == "noise" or k.startswith("noise.") for k in sets):
+        raise _fail(where, prefix + "reseed", "needs motor noise in this condition's set "
+                    "(e.g. set = { noise = { excitation_sd = 0.01 } })")
     return Condition(name, _number(c, "slope_offset_percent", where, prefix, 0.0, lo=-50,
                                    hi=50), dict(sets),
                      None if dur is None else _number(c, "duration", where, prefix, lo=0.01,
-                                                      hi=1e5))
+                                                      hi=1e5), reseed)
 
 
-def condition_overrides(cond: Condition, base_slope_percent: float) -> dict[str, Any]:
-    """The dotted scenario overrides of a condition."""
+def condition_overrides(cond: Condition, base_slope_percent: float,
+                        generation: int | None = None) -> dict[str, Any]:
+    """The dotted scenario overrides of a condition.
+
+    A ``reseed`` condition evaluated for generation ``generation`` draws its motor noise with
+    its own seed (0 if it names none) plus ``generation`` (docs/decisions.md D55): every
+    candidate of a generation meets the same draws, each generation new ones, and a resumed
+    run the same ones again. Without a generation (a single evaluation) the seed is its own.
+    """
     out = dict(cond.set)
     if cond.slope_offset_percent:
         out["slope_percent"] = base_slope_percent + cond.slope_offset_percent
+    if cond.reseed and generation is not None:
+        table = out.get("noise")
+        base = table.get("seed", 0) if isinstance(table, dict) else out.get("noise.seed", 0)
+        if isinstance(base, int) and not isinstance(base, bool):  # else the scenario says so
+            if isinstance(table, dict):
+                out["noise"] = {**table, "seed": base + int(generation)}
+            else:
+                out["noise.seed"] = base + int(generation)
     return out
 
 

@@ -308,7 +308,8 @@ class Optimizer:
                  "duration": self.cfg.duration,
                  "mode": self.cfg.mode, "weights": self.cfg.weights,
                  "overrides": run_overrides(self.cfg), "objective_text": self.cfg.objective_text,
-                 "objective_source": self.cfg.objective, "step": self.state.step}
+                 "objective_source": self.cfg.objective, "step": self.state.step,
+                 "generation": self.state.generation + 1}  # the one being evaluated (D55)
                 for x in xs]
 
     def generation(self) -> dict[str, Any]:
