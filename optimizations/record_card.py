@@ -14,7 +14,10 @@ over the stride (J/(kg m)), and each joint's share of the positive stance work
 (``exogait.analysis.human.joint_work``), next to adults' shares on level ground (Montgomery &
 Grabowski 2018).
 
-Usage: python optimizations/record_card.py [--work] FOLDER [FOLDER ...]
+With ``--noise N`` it prints how many of N motor-noise seeds (0 .. N-1) walk 20 s at each level
+of ``exogait.analysis.human.NOISE_LEVELS`` (docs/validation.md uses the first four).
+
+Usage: python optimizations/record_card.py [--work | --noise N] FOLDER [FOLDER ...]
 """
 
 import sys
@@ -28,6 +31,7 @@ from exogait.analysis.human import (
     fibre_work,
     gait_measures,
     joint_work,
+    noise_tolerance,
     robustness,
     verdicts,
 )
@@ -60,8 +64,25 @@ def work_card(folders: list[str]) -> None:
               + f" | {shares} |")
 
 
+def noise_card(n_seeds: int, folders: list[str]) -> None:
+    """The ``--noise N`` table."""
+    rows = {}
+    for arg in folders:
+        folder = Path(arg)
+        name, over, w, _ = simulate_best(folder, model, duration=0.01)
+        rows[folder.name] = noise_tolerance(model, name, w, 20.0, tuple(range(n_seeds)), over)
+    levels = list(next(iter(rows.values())))
+    print(f"| run | {' | '.join(levels)} |")
+    print("| --- |" + " --- |" * len(levels))
+    for run, counts in rows.items():
+        print(f"| `{run}` | " + " | ".join(f"{counts[k]} of {n_seeds}" for k in levels) + " |")
+
+
 if sys.argv[1:2] == ["--work"]:
     work_card(sys.argv[2:])
+    sys.exit(0)
+if sys.argv[1:2] == ["--noise"]:
+    noise_card(int(sys.argv[2]), sys.argv[3:])
     sys.exit(0)
 
 print("| run | J2 (recorded) | cadence | CoT | + fibre work (J/(kg m)) | PF toe-off (deg) | "

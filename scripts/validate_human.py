@@ -24,6 +24,7 @@ import numpy as np
 import exogait
 from exogait.analysis.human import (
     COT_TARGET_J_PER_KG_M,
+    NOISE_SEEDS,
     RMS_TARGET_DEG,
     STANCE_POSITIVE_WORK_SHARE,
     TARGETS,
@@ -31,6 +32,7 @@ from exogait.analysis.human import (
     fibre_work,
     gait_measures,
     joint_work,
+    noise_tolerance,
     normative_angles,
     robustness,
     verdicts,
@@ -64,25 +66,6 @@ def band(k: str) -> str:
     lo, hi = TARGETS[k]
     return f"{lo:g} to {hi:g}" if lo is not None and hi is not None else \
         (f">= {lo:g}" if lo is not None else f"<= {hi:g}")
-
-
-#: motor-noise levels of the noise table (scenario [noise], D54) and the seeds tried at each
-NOISE_LEVELS = (("excitation_sd", 0.002), ("excitation_sd", 0.005), ("excitation_sd", 0.01),
-                ("excitation_cv", 0.1), ("excitation_cv", 0.2), ("excitation_cv", 0.3))
-NOISE_SEEDS = (0, 1, 2, 3)
-
-
-def noise_tolerance(model, name: str, w: np.ndarray, duration: float) -> dict[str, str]:
-    """How many of the seeds walk ``duration`` at each motor-noise level."""
-    out = {}
-    for key, level in NOISE_LEVELS:
-        n = 0
-        for seed in NOISE_SEEDS:
-            s = exogait.load_scenario(name, {"noise": {key: level, "seed": seed}})
-            r = exogait.simulate(model, s, w, duration=duration, record=False)
-            n += int(not r.summary["fell"] and r.summary["simulated_time_s"] >= duration - 1e-9)
-        out[f"{key.split('_')[1]} {level:g}"] = f"{n} of {len(NOISE_SEEDS)}"
-    return out
 
 
 HEAT_PARTS = (("activation_heat_W", "activation heat"), ("maintenance_heat_W", "maintenance heat"),
@@ -152,7 +135,8 @@ def main() -> None:
         curves[name] = g.curves
         errors[name] = angle_errors(g) if g.n_cycles else {}
         robust[name] = robustness(model, name, w, a.duration)
-        noise[name] = noise_tolerance(model, name, w, a.duration)
+        noise[name] = {k: f"{n} of {len(NOISE_SEEDS)}"
+                       for k, n in noise_tolerance(model, name, w, a.duration).items()}
         energy[name] = muscle_power(r.timeseries)
         work[name] = fibre_work(r.timeseries, model.human_mass, model.l_opt, model.alpha_opt)
         split[name] = energy_split(r.timeseries)

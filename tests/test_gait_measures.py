@@ -197,3 +197,19 @@ def test_joint_work_of_a_known_power_pattern():
     assert out["knee_stance_positive_share"] == 0.0
     with pytest.raises(ValueError, match="no samples"):
         joint_work(table, MASS, after_s=100.0)
+
+
+def test_noise_tolerance_counts_the_seeds_that_walk():
+    """Every level walks 0.3 s with both seeds; with every reflex gain and offset zero (no
+    muscle on) the walker collapses within 1.5 s, at every level."""
+    import exogait
+    from exogait.analysis.human import NOISE_LEVELS, noise_tolerance
+
+    model = exogait.load_model()
+    scen = exogait.load_scenario("flat-1.0")
+    w, _ = exogait.load_params(None, scen)
+    walks = noise_tolerance(model, "flat-1.0", w, 0.3, seeds=(0, 1))
+    assert list(walks) == [f"{k.split('_')[1]} {v:g}" for k, v in NOISE_LEVELS]
+    assert set(walks.values()) == {2}
+    falls = noise_tolerance(model, "flat-1.0", np.zeros_like(w), 1.5, seeds=(0, 1))
+    assert set(falls.values()) == {0}

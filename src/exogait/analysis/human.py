@@ -328,3 +328,31 @@ def robustness(model, name: str, params: np.ndarray, duration: float,
         out[label] = "walks" if not r.summary["fell"] and t >= duration - 1e-9 else \
             f"falls at {t:.1f} s"
     return out
+
+
+#: motor-noise levels of the noise-tolerance table (scenario ``[noise]``, docs/decisions.md
+#: D54) and the seeds tried at each
+NOISE_LEVELS = (("excitation_sd", 0.002), ("excitation_sd", 0.005), ("excitation_sd", 0.01),
+                ("excitation_cv", 0.1), ("excitation_cv", 0.2), ("excitation_cv", 0.3))
+NOISE_SEEDS = (0, 1, 2, 3)
+
+
+def noise_tolerance(model, name: str, params: np.ndarray, duration: float,
+                    seeds: tuple[int, ...] = NOISE_SEEDS,
+                    overrides: dict | None = None) -> dict[str, int]:
+    """How many of ``seeds`` walk ``duration`` s at each motor-noise level of
+    :data:`NOISE_LEVELS`, keyed ``"sd 0.01"`` / ``"cv 0.2"`` (scenario ``name`` with
+    ``overrides``, reflex parameters ``params``, not re-optimised)."""
+    from exogait.scenario import load_scenario
+    from exogait.simulation import simulate
+
+    out = {}
+    for key, level in NOISE_LEVELS:
+        n = 0
+        for seed in seeds:
+            scen = load_scenario(name, {**dict(overrides or {}),
+                                        "noise": {key: level, "seed": seed}})
+            r = simulate(model, scen, params, duration=duration, record=False)
+            n += int(not r.summary["fell"] and r.summary["simulated_time_s"] >= duration - 1e-9)
+        out[f"{key.split('_')[1]} {level:g}"] = n
+    return out
