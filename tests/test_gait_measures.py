@@ -170,10 +170,13 @@ def test_joint_work_of_a_known_power_pattern():
 
     n = int(round(N_CYCLES * CYCLE_S / DT)) + 1
     t = np.arange(n) * DT
-    stance = ((t / CYCLE_S) % 1.0) < 0.6
+    phase = (t / CYCLE_S) % 1.0
+    stance = phase < 0.6
+    # heel alone in early stance; late stance on 12 N heel + 12 N toe (each under the 20 N
+    # threshold, the foot over it); 15 N on the toe in swing (under it)
     table = {"time_s": t, "com_x_m": SPEED * t,
-             "r_heel_grf_normal_N": np.where(stance, 400.0, 0.0),
-             "r_toe_grf_normal_N": np.where(stance, 0.0, 15.0)}   # under the threshold
+             "r_heel_grf_normal_N": np.where(phase < 0.3, 400.0, np.where(stance, 12.0, 0.0)),
+             "r_toe_grf_normal_N": np.where(phase < 0.3, 0.0, np.where(stance, 12.0, 15.0))}
     vel = math.degrees(1.0)  # 1 rad/s, in deg/s
     powers = {"hip": np.where(stance, 20.0, -10.0), "knee": np.where(stance, -7.0, 0.0),
               "ankle": np.where(stance, 10.0, 0.0)}
@@ -199,17 +202,31 @@ def test_joint_work_of_a_known_power_pattern():
         joint_work(table, MASS, after_s=100.0)
 
 
-def test_noise_tolerance_counts_the_seeds_that_walk():
-    """Every level walks 0.3 s with both seeds; with every reflex gain and offset zero (no
-    muscle on) the walker collapses within 1.5 s, at every level."""
+def test_noise_tolerance_counts_the_seeds_that_walk(monkeypatch):
+    """Each level and seed is simulated with that noise (sd or cv, and the seed) and counted
+    as walking only when it neither fell nor stopped early."""
     import exogait
+    import exogait.simulation
     from exogait.analysis.human import NOISE_LEVELS, noise_tolerance
 
+    seen = []
+
+    class _Result:
+        def __init__(self, summary):
+            self.summary = summary
+
+    def fake_simulate(model, scen, params, duration, record):
+        seen.append(scen.noise)
+        sd, cv, seed = scen.noise
+        # seed 1 falls at every level; seed 0 walks except at the signal-dependent 0.3
+        fell = seed == 1 or cv == 0.3
+        return _Result({"fell": fell, "simulated_time_s": duration})
+
+    monkeypatch.setattr(exogait.simulation, "simulate", fake_simulate)
     model = exogait.load_model()
-    scen = exogait.load_scenario("flat-1.0")
-    w, _ = exogait.load_params(None, scen)
-    walks = noise_tolerance(model, "flat-1.0", w, 0.3, seeds=(0, 1))
+    walks = noise_tolerance(model, "flat-1.0", np.zeros(3), 2.0, seeds=(0, 1))
     assert list(walks) == [f"{k.split('_')[1]} {v:g}" for k, v in NOISE_LEVELS]
-    assert set(walks.values()) == {2}
-    falls = noise_tolerance(model, "flat-1.0", np.zeros_like(w), 1.5, seeds=(0, 1))
-    assert set(falls.values()) == {0}
+    assert walks == {k: (0 if k == "cv 0.3" else 1) for k in walks}
+    expect = [((v, 0.0) if k == "excitation_sd" else (0.0, v)) + (seed,)
+              for k, v in NOISE_LEVELS for seed in (0, 1)]
+    assert seen == expect

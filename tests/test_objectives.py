@@ -171,6 +171,8 @@ EFFORT = '[[term]]\nname = "a"\ntype = "effort"\nweight = 1\n'
     (EFFORT + '[[condition]]\nname = "n"\nreseed = 1\n'
      'set = { noise = { excitation_sd = 0.01 } }\n', "reseed: expected true or false"),
     (EFFORT + '[[condition]]\nname = "n"\nreseed = true\n', "reseed: needs motor noise"),
+    (EFFORT + '[[condition]]\nname = "n"\nreseed = true\nset = { noise = { seed = 4 } }\n',
+     "reseed: needs motor noise"),
 ])
 def test_bad_objective_files_are_one_line(tmp_path, text, match):
     p = tmp_path / "o.toml"

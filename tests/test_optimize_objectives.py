@@ -122,3 +122,35 @@ def test_a_reseeded_run_resumes_to_the_same_result(tmp_path):
     run_optimize(out_dir=None, objective=str(obj), **{**KW, "max_generations": 3,
                                                       "resume_dir": part})
     assert (whole / "history.csv").read_bytes() == (part / "history.csv").read_bytes()
+
+
+class _Recording:
+    """An executor that records the jobs of each generation and scores them by their first
+    parameter, so the optimiser can be driven without simulating."""
+
+    def __init__(self):
+        self.generations: list[list[int]] = []
+
+    def map(self, jobs):
+        self.generations.append([j["generation"] for j in jobs])
+        return [{"J1": -1.0, "J2": float(j["params"][0]) ** 2, "fell": False,
+                 "distance_m": 10.0} for j in jobs]
+
+
+@pytest.mark.parametrize("reseed", [True, False])
+def test_jobs_carry_the_generation_and_reseeded_runs_are_not_elitist(tmp_path, reseed):
+    from exogait.optimize.cli_support import _new_config
+    from exogait.optimize.runner import Optimizer
+
+    obj = tmp_path / "noisy.toml"
+    obj.write_text(NOISY.format(reseed="reseed = true" if reseed else "", seed=3))
+    cfg = _new_config("flat-1.0", "flat-1.0", None, popsize=4, sigma=0.02, max_generations=3,
+                      seed=5, start_step=2, duration=0.3, mode="fast", workers=1,
+                      executor=None, scheduler=None, weight=(), worker_timeout=None,
+                      objective=str(obj), set_items=(), restarts=None)
+    ex = _Recording()
+    opt = Optimizer(cfg, tmp_path / "run", ex)
+    assert opt.es.opts["CMA_elitist"] is (not reseed)  # D55; elitist otherwise, as shipped
+    for _ in range(3):
+        opt.generation()
+    assert ex.generations == [[1] * 4, [2] * 4, [3] * 4]  # the generation being evaluated

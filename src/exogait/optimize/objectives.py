@@ -294,9 +294,14 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
     reseed = c.get("reseed", False)
     if not isinstance(reseed, bool):
         raise _fail(where, prefix + "reseed", f"expected true or false, got {reseed!r}")
-    if reseed and not any(k == "noise" or k.startswith("noise.") for k in sets):
-        raise _fail(where, prefix + "reseed", "needs motor noise in this condition's set "
-                    "(e.g. set = { noise = { excitation_sd = 0.01 } })")
+    if reseed:
+        noise = sets.get("noise") if isinstance(sets.get("noise"), dict) else \
+            {k[len("noise."):]: v for k, v in sets.items() if k.startswith("noise.")}
+        levels = [noise.get(k, 0) for k in ("excitation_sd", "excitation_cv")]
+        if not any(isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                   for v in levels):
+            raise _fail(where, prefix + "reseed", "needs motor noise in this condition's set "
+                        "(e.g. set = { noise = { excitation_sd = 0.01 } })")
     return Condition(name, _number(c, "slope_offset_percent", where, prefix, 0.0, lo=-50,
                                    hi=50), dict(sets),
                      None if dur is None else _number(c, "duration", where, prefix, lo=0.01,
