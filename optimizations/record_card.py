@@ -23,7 +23,7 @@ Usage: python optimizations/record_card.py [--work | --noise N] FOLDER [FOLDER .
 import sys
 from pathlib import Path
 
-from screening import simulate_best
+from screening import record_best, simulate_best
 
 import exogait
 from exogait.analysis.human import (
@@ -69,7 +69,7 @@ def noise_card(n_seeds: int, folders: list[str]) -> None:
     rows = {}
     for arg in folders:
         folder = Path(arg)
-        name, over, w, _ = simulate_best(folder, model, duration=0.01)
+        _, name, over, w = record_best(folder)
         rows[folder.name] = noise_tolerance(model, name, w, 20.0, tuple(range(n_seeds)), over)
     levels = list(next(iter(rows.values())))
     print(f"| run | {' | '.join(levels)} |")

@@ -58,12 +58,18 @@ def record_scenario(folder: Path) -> tuple[str, dict, str]:
     return Path(cfg["scenario"]).stem, over, Path(cfg.get("objective") or "").stem
 
 
+def record_best(folder: Path):
+    """A record's scenario (loaded), its name and overrides, and its ``best.params``."""
+    name, over, _ = record_scenario(folder)
+    scen = exogait.load_scenario(name, over)
+    w, _ = exogait.load_params(str(folder / "best.params"), scen)
+    return scen, name, over, w
+
+
 def simulate_best(folder: Path, model, duration: float = 20.0):
     """A record's ``best.params`` simulated again in the scenario it ran.
 
     Returns ``(scenario name, scenario overrides, reflex parameters, SimResult)``.
     """
-    name, over, _ = record_scenario(folder)
-    scen = exogait.load_scenario(name, over)
-    w, _ = exogait.load_params(str(folder / "best.params"), scen)
+    scen, name, over, w = record_best(folder)
     return name, over, w, exogait.simulate(model, scen, w, duration=duration)

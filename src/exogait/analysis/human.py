@@ -20,10 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from exogait.analysis.gait import leg_events
+from exogait.core.record import JOINTS
 from exogait.model.loader import MUSCLES
 
 N_POINTS = 101  # 0..100 % of the cycle
 DROP_LEVEL_BW = 0.5  # the loading "drop" is looked for once the force has reached this
+#: a foot carries weight (stance) while its normal force exceeds this
+STANCE_FORCE_N = 20.0
 DEG = math.pi / 180.0
 
 
@@ -88,7 +91,7 @@ def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: f
     f = table[f"{side}_heel_grf_normal_N"] + table[f"{side}_toe_grf_normal_N"]
     stance = []
     for a, b in cyc:
-        on = np.where(f[a:b + 1] <= 20.0)[0]
+        on = np.where(f[a:b + 1] <= STANCE_FORCE_N)[0]
         stance.append(on[0] / (b - a) if len(on) else 1.0)
     s["stance_percent"] = 100.0 * float(np.mean(stance))
     stride = float(np.mean([(b - a) * dt for a, b in cyc]))
@@ -255,9 +258,6 @@ def fibre_work(table: dict[str, np.ndarray], human_mass: float, l_opt: np.ndarra
 #: ratios did not change with speed). For validation only.
 STANCE_POSITIVE_WORK_SHARE = {"ankle": 0.42, "knee": 0.22, "hip": 0.33}
 
-#: a foot carries weight (stance) while its normal force exceeds this (as ``stance_percent``)
-STANCE_FORCE_N = 20.0
-
 
 def joint_work(table: dict[str, np.ndarray], human_mass: float, side: str = "r",
                after_s: float = 2.0) -> dict[str, float]:
@@ -282,7 +282,7 @@ def joint_work(table: dict[str, np.ndarray], human_mass: float, side: str = "r",
     load = table[f"{side}_heel_grf_normal_N"][keep] + table[f"{side}_toe_grf_normal_N"][keep]
     stance = load > STANCE_FORCE_N
     out: dict[str, float] = {}
-    for j in ("hip", "knee", "ankle"):
+    for j in JOINTS:
         p = (table[f"{side}_{j}_torque_Nm"][keep]
              * table[f"{side}_{j}_velocity_deg_s"][keep] * DEG)
         for key, sel in (("", np.ones_like(stance)), ("stance_", stance)):
@@ -290,8 +290,8 @@ def joint_work(table: dict[str, np.ndarray], human_mass: float, side: str = "r",
                 float(np.sum(np.clip(p[sel], 0.0, None))) * per_m
             out[f"{j}_{key}negative_J_per_kg_m"] = \
                 float(np.sum(np.clip(p[sel], None, 0.0))) * per_m
-    total = sum(out[f"{j}_stance_positive_J_per_kg_m"] for j in ("hip", "knee", "ankle"))
-    for j in ("hip", "knee", "ankle"):
+    total = sum(out[f"{j}_stance_positive_J_per_kg_m"] for j in JOINTS)
+    for j in JOINTS:
         out[f"{j}_stance_positive_share"] = (out[f"{j}_stance_positive_J_per_kg_m"] / total
                                              if total > 0 else math.nan)
     return out
@@ -350,7 +350,7 @@ def noise_tolerance(model, name: str, params: np.ndarray, duration: float,
     for key, level in NOISE_LEVELS:
         n = 0
         for seed in seeds:
-            scen = load_scenario(name, {**dict(overrides or {}),
+            scen = load_scenario(name, {**(overrides or {}),
                                         "noise": {key: level, "seed": seed}})
             r = simulate(model, scen, params, duration=duration, record=False)
             n += int(not r.summary["fell"] and r.summary["simulated_time_s"] >= duration - 1e-9)

@@ -295,9 +295,7 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
     if not isinstance(reseed, bool):
         raise _fail(where, prefix + "reseed", f"expected true or false, got {reseed!r}")
     if reseed:
-        noise = sets.get("noise") if isinstance(sets.get("noise"), dict) else \
-            {k[len("noise."):]: v for k, v in sets.items() if k.startswith("noise.")}
-        levels = [noise.get(k, 0) for k in ("excitation_sd", "excitation_cv")]
+        levels = [_noise_of(sets).get(k, 0) for k in ("excitation_sd", "excitation_cv")]
         if not any(isinstance(v, int | float) and not isinstance(v, bool) and v > 0
                    for v in levels):
             raise _fail(where, prefix + "reseed", "needs motor noise in this condition's set "
@@ -306,6 +304,13 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
                                    hi=50), dict(sets),
                      None if dur is None else _number(c, "duration", where, prefix, lo=0.01,
                                                       hi=1e5), reseed)
+
+
+def _noise_of(sets: dict[str, Any]) -> dict[str, Any]:
+    """A condition's ``[noise]`` keys, written as a table (``noise = {...}``) or dotted."""
+    if isinstance(sets.get("noise"), dict):
+        return sets["noise"]
+    return {k[len("noise."):]: v for k, v in sets.items() if k.startswith("noise.")}
 
 
 def condition_overrides(cond: Condition, base_slope_percent: float,
@@ -321,11 +326,10 @@ def condition_overrides(cond: Condition, base_slope_percent: float,
     if cond.slope_offset_percent:
         out["slope_percent"] = base_slope_percent + cond.slope_offset_percent
     if cond.reseed and generation is not None:
-        table = out.get("noise")
-        base = table.get("seed", 0) if isinstance(table, dict) else out.get("noise.seed", 0)
+        base = _noise_of(out).get("seed", 0)
         if isinstance(base, int) and not isinstance(base, bool):  # else the scenario says so
-            if isinstance(table, dict):
-                out["noise"] = {**table, "seed": base + int(generation)}
+            if isinstance(out.get("noise"), dict):
+                out["noise"] = {**out["noise"], "seed": base + int(generation)}
             else:
                 out["noise.seed"] = base + int(generation)
     return out
