@@ -1,4 +1,6 @@
-"""Random screen of the gh2010_pushoff variant's push-off constants on a shipped gait.
+"""Random screen of the gh2010_pushoff variant's push-off constants on a shipped gait (or of
+another variant's parameters: ``--variant NAME`` with a BOX; the ninth session screened the
+``gh2010_sol_length`` variant's soleus stretch reflex so).
 
 Draws ``C_LS_SOL`` and ``C_LS_GAS`` (or the parameters of BOX, a JSON object name -> [low,
 high]) uniformly in a box, keeps the scenario's shipped values (or PARAMS', "-" for the shipped
@@ -6,7 +8,8 @@ set) for every other parameter, and scores each draw with the objective's J2 (ev
 20 s), as step 2 of ``exogait optimize`` would. Prints the best draws and writes every draw to
 OUT.json; the start set itself is scored first, for reference.
 
-Usage: python optimizations/human6-screen.py SCENARIO OBJECTIVE SEED N OUT.json [PARAMS [BOX]]
+Usage: python optimizations/human6-screen.py [--variant NAME] SCENARIO OBJECTIVE SEED N OUT.json
+       [PARAMS [BOX]]
 """
 
 import json
@@ -15,13 +18,17 @@ import sys
 import numpy as np
 from screening import scorer
 
-scenario, objective, seed, n, out = sys.argv[1:6]
-params = sys.argv[6] if len(sys.argv) > 6 and sys.argv[6] != "-" else None
-_, j2 = scorer(scenario, objective, "gh2010_pushoff", params)
+args = sys.argv[1:]
+variant = "gh2010_pushoff"
+if args[:1] == ["--variant"]:
+    variant, args = args[1], args[2:]
+scenario, objective, seed, n, out = args[:5]
+params = args[5] if len(args) > 5 and args[5] != "-" else None
+_, j2 = scorer(scenario, objective, variant, params)
 rng = np.random.default_rng(int(seed))
 box = {"C_LS_SOL": (-0.05, 0.3), "C_LS_GAS": (-0.15, 0.2)}
-if len(sys.argv) > 7:
-    box = json.loads(sys.argv[7])
+if len(args) > 6:
+    box = json.loads(args[6])
 
 
 ref = j2({})
@@ -38,4 +45,4 @@ for x in draws[:10]:
     print(round(x["J2"], 4), round(x["J_effort"], 3), x["fell"],
           {k: round(v, 3) for k, v in x["params"].items()})
 with open(out, "w") as f:
-    json.dump({"reference_J2": ref["J2"], "draws": draws}, f, indent=1)
+    json.dump({"variant": variant, "reference_J2": ref["J2"], "draws": draws}, f, indent=1)

@@ -61,6 +61,7 @@ RIGHT = {
     "phi_leg": 0.1,
     "dphi_leg": 2.0,
     "d_COM": -0.1,
+    "l_SOL": 0.95,
 }
 LEFT = {
     "l_TA": 0.8,
@@ -76,6 +77,7 @@ LEFT = {
     "phi_leg": -0.3,
     "dphi_leg": -1.0,
     "d_COM": 0.2,
+    "l_SOL": 1.0,
 }
 # Trunk 0.02 rad forward of q0_UB (q_UB - q0_UB = -0.02), pitching backward at 0.1 rad/s.
 TRUNK = {"q_UB": -0.12, "dq_UB": 0.1, "v_COM": 1.1}
@@ -94,6 +96,7 @@ _OFFSETS = {
     "phi_leg": rf.S_PHI_LEG,
     "dphi_leg": rf.S_DPHI_LEG,
     "d_COM": rf.S_D_COM,
+    "l_SOL": rf.S_L_SOL,
 }
 
 # Expected excitations (TA, SOL, GAS, FEM, HAM, GLU, ILI) per phase, by hand from the equations.
@@ -165,7 +168,8 @@ def test_param_names_start_with_the_papers_29() -> None:
     paper = rf.PAPER_PARAM_NAMES
     assert len(paper) == 29 == rf.N_PAPER_PARAMS and rf.PARAM_NAMES[:29] == paper
     assert rf.N_PARAMS == len(rf.PARAM_NAMES) == (
-        29 + len(rf.PLACEMENT_PARAMETERS) + len(rf.PUSHOFF_PARAMETERS))
+        29 + len(rf.PLACEMENT_PARAMETERS) + len(rf.PUSHOFF_PARAMETERS)
+        + len(rf.SOL_LENGTH_PARAMETERS))
     assert rf.N_PLACEMENT_PARAMS == 38
     assert len(set(rf.PARAM_NAMES)) == rf.N_PARAMS
     assert all(n.isascii() and n.isidentifier() for n in rf.PARAM_NAMES)
@@ -227,8 +231,10 @@ def test_params_to_array_order_and_errors() -> None:
     assert {k: full[k] for k in W} == W
     assert all(full[r[0]] == r[2] for r in rf.PLACEMENT_PARAMETERS)
     assert all(full[r[0]] == r[2] for r in rf.PUSHOFF_PARAMETERS)
+    assert all(full[r[0]] == r[2] for r in rf.SOL_LENGTH_PARAMETERS)
     assert np.array_equal(rf.complete_params(w[:29]), w)
     assert np.array_equal(rf.complete_params(w[:38]), w)  # a record before the push-off table
+    assert np.array_equal(rf.complete_params(w[:40]), w)  # before the soleus stretch table
     assert np.array_equal(rf.params_to_array({**W, "phi0_SW": 0.2})[rf.Param.PHI0_SW], 0.2)
     with pytest.raises(ValueError):
         rf.complete_params(w[:10])
@@ -259,11 +265,12 @@ def test_sensor_layout() -> None:
         rf.S_PHI_LEG,
         rf.S_DPHI_LEG,
         rf.S_D_COM,
+        rf.S_L_SOL,
     ]
     assert sorted(leg) == list(range(rf.N_LEG_SENSORS))
     idx = [rf.leg_sensor(s, o) for s in (0, 1) for o in leg] + [rf.S_Q_UB, rf.S_DQ_UB,
                                                                 rf.S_V_COM]
-    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 29
+    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 31
     assert len(rf.SENSOR_NAMES) == rf.N_SENSORS
     assert rf.SENSOR_NAMES[rf.leg_sensor(1, rf.S_F_GLU)] == "l.F_GLU"
     assert rf.SENSOR_NAMES[rf.S_Q_UB] == "q_UB"
@@ -531,8 +538,8 @@ def test_a_parameter_vector_of_another_length_is_a_one_line_error() -> None:
     from exogait.simulation import Simulation
 
     model, scen = exogait.load_model(), exogait.load_scenario("flat-1.0")
-    for n in rf.COMPLETABLE_LENGTHS:  # 29, 38 and 40 values complete to all of w
+    for n in rf.COMPLETABLE_LENGTHS:  # 29, 38, 40 and 42 values complete to all of w
         w = np.array([r[2] for r in rf.ALL_PARAMETERS[:n]])
         assert Simulation(model, scen, w).params.shape == (rf.N_PARAMS,)
-    with pytest.raises(ExogaitError, match=r"params: expected 29, 38, 40 .* shape \(30,\)"):
+    with pytest.raises(ExogaitError, match=r"params: expected 29, 38, 40, 42 .* shape \(30,\)"):
         Simulation(model, scen, np.zeros(30))

@@ -221,4 +221,42 @@ def test_gh2010_pushoff_adds_constants_to_sol_and_gas_in_late_stance_and_liftoff
     for phase in range(5):
         assert np.array_equal(excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PUSHOFF),
                               excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT))
-    assert rf.variant_param_names("gh2010_pushoff") == rf.PARAM_NAMES
+    assert rf.variant_param_names("gh2010_pushoff") == rf.PARAM_NAMES[:40]
+
+
+def test_gh2010_sol_length_adds_a_clipped_soleus_stretch_reflex_in_stance_and_liftoff():
+    p = rf.Param
+    w = W0.copy()
+    w[[p.PHI0_SW, p.K_P_ILI_SW, p.K_P_HAM_SW]] = 0.3, 0.5, 0.8  # placement terms on too
+    w[[p.K_L_SOL, p.L0_SOL]] = 0.8, 0.9
+    # right soleus stretched beyond its offset, left one shorter than it
+    hist = one_row(**{"r.F_SOL": 0.3, "r.l_SOL": 1.05, "l.F_SOL": 0.2, "l.l_SOL": 0.7,
+                      "r.phi_leg": 0.2, "l.phi_leg": 0.1, "v_COM": 1.2})
+    k_sol = rf.INITIAL_PARAMS["K_F_SOL"]
+    left = rf.N_MUSCLES_PER_LEG
+    for phase in (EARLY_STANCE, LATE_STANCE, LIFTOFF):
+        plus = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT)
+        sol = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_SOL_LENGTH)
+        assert sol[rf.SOL] == pytest.approx(k_sol * 0.3 + 0.8 * (1.05 - 0.9))
+        assert sol[left + rf.SOL] == pytest.approx(k_sol * 0.2)  # clipped on its own
+        others = [i for i in range(rf.N_EXCITATIONS) if i not in (rf.SOL, left + rf.SOL)]
+        assert np.array_equal(sol[others], plus[others])
+    # swing and landing: the soleus is off, as in gh2010_plus_placement
+    for phase in (EARLY_SWING, LANDING):
+        assert np.array_equal(excite(w, [phase, phase], hist, rf.VARIANT_GH2010_SOL_LENGTH),
+                              excite(w, [phase, phase], hist,
+                                     rf.VARIANT_GH2010_PLUS_PLACEMENT))
+    # the length is read with the ankle delay: a newer row with another length is not seen
+    two = np.vstack([hist, hist])
+    two[1, rf.SENSOR_NAMES.index("r.l_SOL")] = 2.0
+    out = np.zeros(rf.N_EXCITATIONS)
+    rf.excitations(w, np.array([LATE_STANCE, LATE_STANCE], dtype=np.int64), two, 1,
+                   np.array([1, 0, 0], dtype=np.int64), out, rf.VARIANT_GH2010_SOL_LENGTH, -0.105)
+    assert out[rf.SOL] == pytest.approx(k_sol * 0.3 + 0.8 * (1.05 - 0.9))
+    # zero gain: gh2010_plus_placement exactly, in every phase
+    w[p.K_L_SOL] = 0.0
+    for phase in range(5):
+        assert np.array_equal(excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_SOL_LENGTH),
+                              excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT))
+    assert rf.variant_param_names("gh2010_sol_length") == (
+        rf.PARAM_NAMES[:38] + tuple(r[0] for r in rf.SOL_LENGTH_PARAMETERS))

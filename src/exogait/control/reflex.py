@@ -56,7 +56,8 @@ stance, LS late stance, LO liftoff, SW early swing, LA landing (:mod:`exogait.co
 Neural delays (D18; the paper's equations have none): each feedback loop reads the sensor
 vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
 
-* ``DELAY_ANKLE`` (0): TA, SOL, GAS loops -- ``l~_TA``, ``F~_SOL``, ``F~_GAS``;
+* ``DELAY_ANKLE`` (0): TA, SOL, GAS loops -- ``l~_TA``, ``F~_SOL``, ``F~_GAS`` (and ``l~_SOL``,
+  read only by the ``gh2010_sol_length`` variant);
 * ``DELAY_KNEE`` (1): FEM loop -- ``F~_FEM`` and the knee angle and rate used by ``xi``;
 * ``DELAY_HIP`` (2): HAM, GLU, ILI loops -- ``q_UB``, ``dq_UB``, ``F~_GLU``, ``l~_ILI``,
   ``l~_HAM`` (and ``F~_HAM``, read only by the ``gh2010_swing`` variant's swing HAM law, and
@@ -67,8 +68,10 @@ Variants (``excitations``' ``variant``): the paper's laws above (``paper``), Gey
 stance reference and clipped swing ILI terms (``gh2010``), with their swing HAM law
 (``gh2010_swing``), with a foot-placement swing law after Song & Geyer (2015) and its own
 nine parameters (``gh2010_placement``, decisions.md D51), ``gh2010`` with those placement
-terms added to its swing laws (``gh2010_plus_placement``, D52), and that with a constant
-push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D53).
+terms added to its swing laws (``gh2010_plus_placement``, D52), that with a constant
+push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D53), and that
+with a stretch reflex of the soleus in stance and liftoff (``gh2010_sol_length``, D57; the
+soleus length is read with the ankle delay).
 
 The gait phases themselves are used without delay.
 """
@@ -168,10 +171,20 @@ PUSHOFF_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
     ("C_LS_SOL", "1 (excitation)", 0.0, -1.0, 1.0),
     ("C_LS_GAS", "1 (excitation)", 0.0, -1.0, 1.0),
 )
+#: Parameters of the ``gh2010_sol_length`` variant (decisions.md D57): a stretch reflex of the
+#: soleus in stance and liftoff, ``K_L_SOL {l~_SOL - l0_SOL}_+``, added to its force feedback,
+#: as the soleus length feedback of SCONE's two-state reflex controllers (Ong et al. 2019;
+#: there KL 0.5 and L0 0.95 at the start). A gain of zero (the initial value) is
+#: ``gh2010_plus_placement`` exactly; the offset's initial value is SCONE's.
+SOL_LENGTH_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
+    ("K_L_SOL", "1 (per normalized length)", 0.0, 0.0, 10.0),
+    ("l0_SOL", "1 (l_M/l_opt)", 0.95, 0.0, 2.0),
+)
 PAPER_PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in REFLEX_PARAMETERS)
 """The paper's 29 reflex parameters, the first entries of ``w``."""
 N_PAPER_PARAMS = len(REFLEX_PARAMETERS)
-PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS)
+PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS,
+                    SOL_LENGTH_PARAMETERS)
 """The parameter tables in ``w`` order: the paper's, then each later variant's own."""
 ALL_PARAMETERS = tuple(row for table in PARAMETER_TABLES for row in table)
 N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
@@ -179,7 +192,7 @@ N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
 PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in ALL_PARAMETERS)
 """Every reflex parameter (the vector ``w``), in array order: the paper's 29, then the
 placement variants' (:data:`PLACEMENT_PARAMETERS`), then the push-off variant's
-(:data:`PUSHOFF_PARAMETERS`)."""
+(:data:`PUSHOFF_PARAMETERS`), then the soleus stretch reflex's (:data:`SOL_LENGTH_PARAMETERS`)."""
 N_PARAMS = len(ALL_PARAMETERS)
 PARAM_UNITS: dict[str, str] = {r[0]: r[1] for r in ALL_PARAMETERS}
 """Unit of each parameter (``1`` = dimensionless)."""
@@ -225,7 +238,10 @@ S_DPHI_LEG = 11
 """Offset: leg angular velocity, rad/s (forward positive)."""
 S_D_COM = 12
 """Offset: the whole-body centre of mass ahead of this leg's ankle, m (world x)."""
-N_LEG_SENSORS = 13
+S_L_SOL = 13
+"""Offset: SOL normalized fiber length l_M/l_opt (the gh2010_sol_length variant's stretch
+reflex; last, so that the earlier offsets stay as they were)."""
+N_LEG_SENSORS = 14
 """Number of sensors per leg."""
 S_Q_UB = 2 * N_LEG_SENSORS
 """Global index: upper-body angle q_UB = pelvis_tilt, rad (positive = leaning backward)."""
@@ -250,6 +266,7 @@ _LEG_SENSOR_NAMES = (
     "phi_leg",
     "dphi_leg",
     "d_COM",
+    "l_SOL",
 )
 SENSOR_NAMES: tuple[str, ...] = (
     tuple(f"r.{n}" for n in _LEG_SENSOR_NAMES)
@@ -265,10 +282,12 @@ VARIANT_GH2010_SWING = 2
 VARIANT_GH2010_PLACEMENT = 3
 VARIANT_GH2010_PLUS_PLACEMENT = 4
 VARIANT_GH2010_PUSHOFF = 5
+VARIANT_GH2010_SOL_LENGTH = 6
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
             "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
-            "gh2010_pushoff": VARIANT_GH2010_PUSHOFF}
+            "gh2010_pushoff": VARIANT_GH2010_PUSHOFF,
+            "gh2010_sol_length": VARIANT_GH2010_SOL_LENGTH}
 
 #: the paper's parameters that only the swing laws replaced by ``gh2010_placement`` read
 _REPLACED_BY_PLACEMENT = ("K_F_HAM", "K_F_GLU", "K_L1_ILI", "l0_ILI", "K_q2_ILI", "K_dq2_ILI",
@@ -288,13 +307,16 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
     tuple of str
         In :data:`PARAM_NAMES` order: the paper's 29 for ``paper``, ``gh2010`` and
         ``gh2010_swing``; for ``gh2010_placement`` the 20 its laws still read, then its own 9;
-        the 38 of those two tables for ``gh2010_plus_placement``; all of them for
-        ``gh2010_pushoff``.
+        the 38 of those two tables for ``gh2010_plus_placement``; those 38 and the push-off
+        table for ``gh2010_pushoff``; those 38 and the soleus stretch table for
+        ``gh2010_sol_length``.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
     if VARIANTS[variant] == VARIANT_GH2010_PUSHOFF:
-        return PARAM_NAMES
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in PUSHOFF_PARAMETERS)
+    if VARIANTS[variant] == VARIANT_GH2010_SOL_LENGTH:
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in SOL_LENGTH_PARAMETERS)
     if VARIANTS[variant] == VARIANT_GH2010_PLUS_PLACEMENT:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
@@ -557,8 +579,10 @@ def excitations(
         none, and in landing), so that zero placement gains give ``gh2010`` exactly (D52).
         :data:`VARIANT_GH2010_PUSHOFF` (5): as 4, with the constants ``C_LS_SOL`` and
         ``C_LS_GAS`` added inside the SOL and GAS laws in late stance and liftoff (D53).
+        :data:`VARIANT_GH2010_SOL_LENGTH` (6): as 4, with the soleus stretch reflex
+        ``K_L_SOL {l~_SOL - l0_SOL}_+`` added inside the SOL law in stance and liftoff (D57).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 5.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 6.
 
     Raises
     ------
@@ -621,6 +645,9 @@ def excitations(
             if variant == VARIANT_GH2010_PUSHOFF and ph >= 1:
                 c_sol = w[Param.C_LS_SOL]
                 c_gas = w[Param.C_LS_GAS]
+            # variant 6: the soleus' stretch reflex, clipped on its own (D57)
+            if variant == VARIANT_GH2010_SOL_LENGTH:
+                c_sol = w[Param.K_L_SOL] * _pos(hist[ra, b + S_L_SOL] - w[Param.L0_SOL])
             u_sol = _pos(w[Param.K_F_SOL] * f_sol + c_sol)
             u_gas = _pos(w[Param.K_F_GAS] * f_gas + c_gas)
         else:

@@ -31,6 +31,7 @@ SENSOR_TABLE: tuple[tuple[str, str, str], ...] = (
     ("{s}.phi_leg", "rad", "leg angle: hip-to-ankle line from the vertical, forward positive"),
     ("{s}.dphi_leg", "rad/s", "leg angular velocity, forward positive"),
     ("{s}.d_COM", "m", "whole-body centre of mass ahead of this leg's ankle (world x)"),
+    ("{s}.l_SOL", "l_opt", "SOL fibre length / optimal fibre length"),
     ("q_UB", "rad", "upper-body (pelvis_tilt) angle, positive = leaning backward"),
     ("dq_UB", "rad/s", "upper-body angular velocity"),
     ("v_COM", "m/s", "forward velocity of the whole-body centre of mass (world x)"),
