@@ -4,8 +4,9 @@ Scores the shipped flat-1.0 gait and a challenger (default: the eighth session's
 ``human9-flat-1.0-control-s58``) under ``human_push`` and under copies of it in which only the
 instant of the two 50 N pushes moves (4.4 .. 5.6 s, the shipped value 5.0), the detail of the
 evaluation nobody would defend as meaningful. Prints J2 of both and their difference, in percent
-of the shipped gait's J2, for each, and whether the challenger would replace the shipped gait
-by the rule of docs/decisions.md D56; writes them to OUT.json.
+of the shipped gait's J2, for each (a fall: a condition of that objective fell), and whether
+the challenger would replace the shipped gait by the rule of docs/decisions.md D56; writes them
+to OUT.json.
 
 Usage: python optimizations/human10-tie.py OUT.json [CHALLENGER_FOLDER]
 """
@@ -17,11 +18,10 @@ from pathlib import Path
 
 from screening import scorer
 
+from exogait.analysis.human import PUSH_TIMES_S
 from exogait.optimize.objectives import objective_path
 
-# one stride either side of the shipped instant, in 0.1 s steps (a stride is about 1.26 s)
 MARGIN_PERCENT = 0.5  # docs/decisions.md D56
-PUSH_TIMES_S = tuple(round(5.0 + 0.1 * k, 1) for k in range(-6, 7))
 
 challenger = Path(sys.argv[2] if len(sys.argv) > 2
                   else "optimizations/human9-flat-1.0-control-s58") / "best.params"
@@ -46,9 +46,11 @@ with tempfile.TemporaryDirectory() as tmp:
               f"{'  (a fall)' if j['shipped_fell'] or j['challenger_fell'] else ''}")
 at_5 = next(j for j in rows if j["push_time_s"] == 5.0)
 falls = [j["push_time_s"] for j in rows if j["challenger_fell"]]
-replaces = at_5["difference_percent"] < -MARGIN_PERCENT and not falls
+shipped_falls = [j["push_time_s"] for j in rows if j["shipped_fell"]]
+replaces = at_5["difference_percent"] < -MARGIN_PERCENT and len(falls) <= len(shipped_falls)
 print(f"rule (docs/decisions.md D56): J2 lower by more than {MARGIN_PERCENT} % "
-      f"({at_5['difference_percent']:+.2f} %) and no fall at any instant (falls at {falls}): "
+      f"({at_5['difference_percent']:+.2f} %) and falls at no more instants than the shipped "
+      f"gait (challenger {falls}, shipped {shipped_falls}): "
       f"{'replaces' if replaces else 'does not replace'} the shipped gait")
 with open(sys.argv[1], "w") as f:
     json.dump({"challenger": str(challenger), "margin_percent": MARGIN_PERCENT,

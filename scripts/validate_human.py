@@ -25,6 +25,7 @@ import exogait
 from exogait.analysis.human import (
     COT_TARGET_J_PER_KG_M,
     NOISE_SEEDS,
+    PUSH_TIMES_S,
     RMS_TARGET_DEG,
     STANCE_POSITIVE_WORK_SHARE,
     TARGETS,
@@ -34,6 +35,7 @@ from exogait.analysis.human import (
     joint_work,
     noise_tolerance,
     normative_angles,
+    push_timing_tolerance,
     robustness,
     verdicts,
 )
@@ -125,6 +127,7 @@ def main() -> None:
     model = exogait.load_model()
     bw = model.total_mass * model.gravity
     rows, curves, robust, errors, energy, work, noise, split = {}, {}, {}, {}, {}, {}, {}, {}
+    timing = {}
     joints = {}
     for name in a.scenarios:
         scen = exogait.load_scenario(name)
@@ -137,6 +140,7 @@ def main() -> None:
         robust[name] = robustness(model, name, w, a.duration)
         noise[name] = {k: f"{n} of {len(NOISE_SEEDS)}"
                        for k, n in noise_tolerance(model, name, w, a.duration).items()}
+        timing[name] = push_timing_tolerance(model, name, w, a.duration)
         energy[name] = muscle_power(r.timeseries)
         work[name] = fibre_work(r.timeseries, model.human_mass, model.l_opt, model.alpha_opt)
         split[name] = energy_split(r.timeseries)
@@ -218,6 +222,19 @@ def main() -> None:
           "| --- | " + " | ".join("---" for _ in next(iter(noise.values()))) + " |"]
     for n, nz in noise.items():
         L.append(f"| {n} | " + " | ".join(nz.values()) + " |")
+    L += ["", f"Push timing (docs/decisions.md D56; not re-optimised): the robustness pushes at "
+          f"{len(PUSH_TIMES_S)} instants, {PUSH_TIMES_S[0]:g} to {PUSH_TIMES_S[-1]:g} s in 0.1 "
+          "s steps (a stride either side of the 5 s the objective scores); how many the gait "
+          "walks, and the instants of those it falls at:", "",
+          "| scenario | forward 50 N | backward 50 N |", "| --- | --- | --- |"]
+
+    def timing_cell(falls: list[float]) -> str:
+        n = len(PUSH_TIMES_S) - len(falls)
+        return f"{n} of {len(PUSH_TIMES_S)}" + (
+            " (falls at " + ", ".join(f"{t:g}" for t in falls) + " s)" if falls else "")
+
+    for n, tm in timing.items():
+        L.append(f"| {n} | {timing_cell(tm['forward'])} | {timing_cell(tm['backward'])} |")
     L += ["", "## Where the energy goes", "",
           "Metabolic rate of each muscle of the right leg (W, Wang et al. 2012 as the effort "
           "term; mean after 2 s), and of both legs together:", "",

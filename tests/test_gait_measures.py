@@ -230,3 +230,35 @@ def test_noise_tolerance_counts_the_seeds_that_walk(monkeypatch):
     expect = [((v, 0.0) if k == "excitation_sd" else (0.0, v)) + (seed,)
               for k, v in NOISE_LEVELS for seed in (0, 1)]
     assert seen == expect
+
+
+def test_push_timing_tolerance_lists_the_instants_it_falls_at(monkeypatch):
+    """Each instant is simulated with one push of the robustness force and duration, forward
+    and backward; a run that fell or stopped early lists its instant."""
+    import exogait
+    import exogait.simulation
+    from exogait.analysis.human import PUSH_TIMES_S, ROBUSTNESS_PUSH, push_timing_tolerance
+
+    seen = []
+
+    class _Result:
+        def __init__(self, summary):
+            self.summary = summary
+
+    def fake_simulate(model, scen, params, duration, record):
+        (start, length, force), = scen.perturbations
+        seen.append((start, length, force))
+        # the backward push at 4.8 s falls; the forward one at 5.1 s stops early
+        fell = force < 0 and start == 4.8
+        t = duration - 1.0 if (force > 0 and start == 5.1) else duration
+        return _Result({"fell": fell, "simulated_time_s": t})
+
+    monkeypatch.setattr(exogait.simulation, "simulate", fake_simulate)
+    model = exogait.load_model()
+    falls = push_timing_tolerance(model, "flat-1.0", np.zeros(3), 10.0, times=(4.8, 5.1))
+    assert falls == {"forward": [5.1], "backward": [4.8]}
+    f, d = ROBUSTNESS_PUSH["force"], ROBUSTNESS_PUSH["duration"]
+    assert seen == [(4.8, d, f), (5.1, d, f), (4.8, d, -f), (5.1, d, -f)]
+    # the default instants: a stride either side of the robustness push, 0.1 s apart
+    assert PUSH_TIMES_S[6] == ROBUSTNESS_PUSH["time"] and len(PUSH_TIMES_S) == 13
+    assert np.allclose(np.diff(PUSH_TIMES_S), 0.1)

@@ -330,6 +330,35 @@ def robustness(model, name: str, params: np.ndarray, duration: float,
     return out
 
 
+#: push instants of the push-timing table (docs/decisions.md D56): one stride either side of
+#: the robustness push's 5 s, in 0.1 s steps (a stride is about 1.1-1.4 s)
+PUSH_TIMES_S = tuple(round(ROBUSTNESS_PUSH["time"] + 0.1 * k, 1) for k in range(-6, 7))
+
+
+def push_timing_tolerance(model, name: str, params: np.ndarray, duration: float,
+                          times: tuple[float, ...] = PUSH_TIMES_S,
+                          overrides: dict | None = None) -> dict[str, list[float]]:
+    """The push instants of ``times`` (s) at which the gait falls, for a forward and for a
+    backward push of :data:`ROBUSTNESS_PUSH`'s force and duration.
+
+    Scenario ``name`` with ``overrides``, reflex parameters ``params``, not re-optimised,
+    ``duration`` s per run. Returns ``{"forward": [...], "backward": [...]}``: the instants
+    (s) of the runs that fell or stopped early; empty lists mean it walks every one.
+    """
+    from exogait.scenario import load_scenario
+    from exogait.simulation import simulate
+
+    out: dict[str, list[float]] = {"forward": [], "backward": []}
+    for direction, sign in (("forward", 1.0), ("backward", -1.0)):
+        for t in times:
+            push = dict(ROBUSTNESS_PUSH, time=t, force=sign * ROBUSTNESS_PUSH["force"])
+            scen = load_scenario(name, {**(overrides or {}), "perturbation": [push]})
+            r = simulate(model, scen, params, duration=duration, record=False)
+            if r.summary["fell"] or r.summary["simulated_time_s"] < duration - 1e-9:
+                out[direction].append(t)
+    return out
+
+
 #: motor-noise levels of the noise-tolerance table (scenario ``[noise]``, docs/decisions.md
 #: D54) and the seeds tried at each
 NOISE_LEVELS = (("excitation_sd", 0.002), ("excitation_sd", 0.005), ("excitation_sd", 0.01),
