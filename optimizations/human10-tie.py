@@ -1,14 +1,19 @@
-"""How much of a J2 difference is the evaluation's own detail (ninth session, see the README).
+"""Does a record replace its scenario's shipped gait? (ninth session; docs/decisions.md D56)
 
-Scores the shipped flat-1.0 gait and a challenger (default: the eighth session's
-``human9-flat-1.0-control-s58``) under ``human_push`` and under copies of it in which only the
-instant of the two 50 N pushes moves (4.4 .. 5.6 s, the shipped value 5.0), the detail of the
-evaluation nobody would defend as meaningful. Prints J2 of both and their difference, in percent
-of the shipped gait's J2, for each (a fall: a condition of that objective fell), and whether
-the challenger would replace the shipped gait by the rule of docs/decisions.md D56; writes them
-to OUT.json.
+Scores the shipped gait of the record's scenario and the record's ``best.params`` (default
+record: the eighth session's ``human9-flat-1.0-control-s58``), each with its controller
+variant, under the shipped objective ``human_push`` with the record's weights (the shipped
+gaits' protocols differ only in weights), and under copies of that objective in which
+only the instant of its two 50 N pushes moves (:data:`PUSH_TIMES_S`, 4.4 .. 5.6 s; the
+objective's own is 5.0), a detail of the evaluation nobody would defend as meaningful. Prints
+J2 of both at each instant (a fall: a condition of that objective fell) and their difference in
+percent of the shipped gait's J2; counts, with ``push_timing_tolerance`` (as
+docs/validation.md does), the single-push runs each gait falls in; and says whether the record
+replaces the shipped gait by D56's rule: J2 lower by more than :data:`MARGIN_PERCENT` at the
+objective's own instant, and no more push runs fallen than the shipped gait. Writes it all to
+OUT.json.
 
-Usage: python optimizations/human10-tie.py OUT.json [CHALLENGER_FOLDER]
+Usage: python optimizations/human10-tie.py OUT.json [RECORD_FOLDER]
 """
 
 import json
@@ -16,43 +21,57 @@ import sys
 import tempfile
 from pathlib import Path
 
-from screening import scorer
+from screening import record_scenario, scorer
 
-from exogait.analysis.human import PUSH_TIMES_S
+import exogait
+from exogait.analysis.human import PUSH_TIMES_S, ROBUSTNESS_PUSH, push_timing_tolerance
 from exogait.optimize.objectives import objective_path
 
 MARGIN_PERCENT = 0.5  # docs/decisions.md D56
 
-challenger = Path(sys.argv[2] if len(sys.argv) > 2
-                  else "optimizations/human9-flat-1.0-control-s58") / "best.params"
-text = objective_path("human_push").read_text()
-assert text.count("time = 5.0") == 2, "the shipped objective's pushes moved: update this script"
+folder = Path(sys.argv[2] if len(sys.argv) > 2 else "optimizations/human9-flat-1.0-control-s58")
+name, over, _ = record_scenario(folder)
+objective = "human_push"  # the shipped objective: the rule compares gaits under it
+weights = json.loads((folder / "config.json").read_text())["config"].get("weights")
+shipped_variant = exogait.load_scenario(name).reflex_variant
+variant = over.get("controller.variant", shipped_variant)
+own = f"time = {ROBUSTNESS_PUSH['time']!r}"  # "time = 5.0", as the objective file writes it
+text = objective_path(objective).read_text()
+assert text.count(own) == 2, f"{objective}: expected its two pushes at {own}"
+gaits = {"shipped": (None, shipped_variant), "challenger": (str(folder / "best.params"), variant)}
 rows = []
 with tempfile.TemporaryDirectory() as tmp:
     for t in PUSH_TIMES_S:
         obj = Path(tmp) / f"push_at_{t}.toml"
-        obj.write_text(text.replace("time = 5.0", f"time = {t}"))
-        j = {}
-        for who, params in (("shipped", None), ("challenger", str(challenger))):
-            _, j2 = scorer("flat-1.0", str(obj), "gh2010_plus_placement", params)
+        obj.write_text(text.replace(own, f"time = {t}"))
+        j = {"push_time_s": t}
+        for who, (params, var) in gaits.items():
+            _, j2 = scorer(name, str(obj), var, params, weights)
             r = j2({})
             j[who] = r["J2"]
             j[who + "_fell"] = bool(r.get("fell"))
-        j["push_time_s"] = t
         j["difference_percent"] = 100.0 * (j["challenger"] - j["shipped"]) / j["shipped"]
         rows.append(j)
         print(f"push at {t:.1f} s: shipped {j['shipped']:.4f}  challenger {j['challenger']:.4f}"
               f"  difference {j['difference_percent']:+.2f} %"
               f"{'  (a fall)' if j['shipped_fell'] or j['challenger_fell'] else ''}")
-at_5 = next(j for j in rows if j["push_time_s"] == 5.0)
-falls = [j["push_time_s"] for j in rows if j["challenger_fell"]]
-shipped_falls = [j["push_time_s"] for j in rows if j["shipped_fell"]]
-replaces = at_5["difference_percent"] < -MARGIN_PERCENT and len(falls) <= len(shipped_falls)
-print(f"rule (docs/decisions.md D56): J2 lower by more than {MARGIN_PERCENT} % "
-      f"({at_5['difference_percent']:+.2f} %) and falls at no more instants than the shipped "
-      f"gait (challenger {falls}, shipped {shipped_falls}): "
-      f"{'replaces' if replaces else 'does not replace'} the shipped gait")
+model = exogait.load_model()
+falls = {}
+for who, (params, var) in gaits.items():
+    scen = exogait.load_scenario(name, {"controller": {"variant": var, "delays": True}})
+    w, _ = exogait.load_params(params or name, scen)
+    falls[who] = push_timing_tolerance(model, name, w, 20.0,
+                                       overrides={"controller.variant": var})
+    print(f"{who}: falls in the single pushes at {falls[who]}")
+at_own = next(j for j in rows if j["push_time_s"] == ROBUSTNESS_PUSH["time"])
+n_falls = {who: sum(len(v) for v in f.values()) for who, f in falls.items()}
+replaces = (at_own["difference_percent"] < -MARGIN_PERCENT
+            and n_falls["challenger"] <= n_falls["shipped"])
+print(f"rule (docs/decisions.md D56): J2 {at_own['difference_percent']:+.2f} % (must be below "
+      f"-{MARGIN_PERCENT} %), push runs fallen {n_falls['challenger']} against the shipped "
+      f"gait's {n_falls['shipped']}: {'replaces' if replaces else 'does not replace'} it")
 with open(sys.argv[1], "w") as f:
-    json.dump({"challenger": str(challenger), "margin_percent": MARGIN_PERCENT,
-               "replaces": replaces, "rows": rows}, f, indent=1)
+    json.dump({"record": str(folder), "scenario": name, "objective": objective,
+               "weights": weights, "margin_percent": MARGIN_PERCENT, "replaces": replaces,
+               "single_push_falls": falls, "rows": rows}, f, indent=1)
     f.write("\n")

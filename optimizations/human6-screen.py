@@ -45,4 +45,5 @@ for x in draws[:10]:
     print(round(x["J2"], 4), round(x["J_effort"], 3), x["fell"],
           {k: round(v, 3) for k, v in x["params"].items()})
 with open(out, "w") as f:
-    json.dump({"variant": variant, "reference_J2": ref["J2"], "draws": draws}, f, indent=1)
+    json.dump({"variant": variant, "reference_J2": ref["J2"],
+               "reference_J_effort": ref["J_effort"], "draws": draws}, f, indent=1)

@@ -19,14 +19,16 @@ from exogait.optimize.runner import OptimizeConfig, _active, run_overrides
 from exogait.simulation import load_params
 
 
-def scorer(scenario: str, objective: str, variant: str, params: str | None = None
+def scorer(scenario: str, objective: str, variant: str, params: str | None = None,
+           weights: dict[str, float] | None = None
            ) -> tuple[np.ndarray, Callable[[dict[str, float]], dict]]:
     """The start set and a function scoring it with some parameters changed.
 
     The scenario runs with neural delays on and the controller ``variant``; ``params`` is a
-    parameter file or set name (default: the scenario's set). The function takes a mapping
-    name -> value, sets those in a copy of the start set and returns ``evaluate_job``'s result
-    (``J2``, each term, ``fell`` when any condition fell) for 20 s per condition.
+    parameter file or set name (default: the scenario's set); ``weights`` replace terms'
+    weights as ``exogait optimize --weight`` does. The function takes a mapping name -> value,
+    sets those in a copy of the start set and returns ``evaluate_job``'s result (``J2``, each
+    term, ``fell`` when any condition fell) for 20 s per condition.
     """
     over = {"controller": {"variant": variant, "delays": True}}
     s = exogait.load_scenario(scenario, over)
@@ -38,7 +40,7 @@ def scorer(scenario: str, objective: str, variant: str, params: str | None = Non
         for k, v in change.items():
             w[rf.PARAM_NAMES.index(k)] = v
         job = {"model": str(default_model_path()), "scenario": str(Path(s.source).resolve()),
-               "params": w.tolist(), "duration": 20.0, "mode": "fast", "weights": None,
+               "params": w.tolist(), "duration": 20.0, "mode": "fast", "weights": weights,
                "overrides": over, "objective_text": obj.text, "objective_source": objective,
                "step": 2}
         return evaluate_job(job)

@@ -224,7 +224,7 @@ def main() -> None:
         L.append(f"| {n} | " + " | ".join(nz.values()) + " |")
     L += ["", f"Push timing (docs/decisions.md D56; not re-optimised): the robustness pushes at "
           f"{len(PUSH_TIMES_S)} instants, {PUSH_TIMES_S[0]:g} to {PUSH_TIMES_S[-1]:g} s in 0.1 "
-          "s steps (a stride either side of the 5 s the objective scores); how many the gait "
+          "s steps (about one stride around the 5 s the objective scores); how many the gait "
           "walks, and the instants of those it falls at:", "",
           "| scenario | forward 50 N | backward 50 N |", "| --- | --- | --- |"]
 

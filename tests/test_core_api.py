@@ -125,6 +125,25 @@ def test_sensors_are_named_and_documented(model, scenario):
     assert 0.3 * sim.model.body_weight < total < 3.0 * sim.model.body_weight
 
 
+def test_the_soleus_length_sensor_reads_the_soleus(model, scenario):
+    # the sensors of a step are those of the recorded row where the TA length sensor matches;
+    # at that row l_SOL must be the soleus' recorded fibre length over its optimal length
+    sim = Simulation(model, scenario)
+    sim.step(40)
+    s = sim.sensors
+    r = exogait.simulate(model, scenario, duration=0.3)
+    names = model.muscle_names()
+    def norm(leg, muscle):
+        return (r.timeseries[f"{leg}_{muscle}_fiber_length_m"]
+                / model.l_opt[names.index(f"{leg}_{muscle}")])
+
+    for leg in ("r", "l"):
+        row = int(np.argmin(np.abs(norm(leg, "TA") - s[f"{leg}.l_TA"])))
+        assert norm(leg, "TA")[row] == pytest.approx(s[f"{leg}.l_TA"], rel=1e-12)
+        assert norm(leg, "SOL")[row] == pytest.approx(s[f"{leg}.l_SOL"], rel=1e-12)
+        assert abs(norm(leg, "GAS")[row] - s[f"{leg}.l_SOL"]) > 1e-3  # not another muscle's
+
+
 def model_hip(sim, side):
     return int(sim.model.phys.hip_idx[side])
 

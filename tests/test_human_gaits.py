@@ -50,9 +50,9 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: (docs/validation.md, 20 s runs); a gait that loses one fails here
 #: uphill the targets are for information (docs/validation.md); these held when shipped
 UPHILL_MET = ["trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
-              "grf_min_before_first_peak_bw", "grf_trough_below_both_peaks",
-              "saturated_percent_of_cycle"]
-UPHILL_COT = 8.266
+              "hip_max_in_swing_deg", "grf_min_before_first_peak_bw",
+              "grf_trough_below_both_peaks", "saturated_percent_of_cycle"]
+UPHILL_COT = 8.347
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
@@ -66,7 +66,7 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.102 * 1.02, "flat-1.0": 4.164 * 1.02, "flat-1.1": 4.270 * 1.02,
+COT_AT_MOST = {"flat-0.9": 4.034 * 1.02, "flat-1.0": 4.164 * 1.02, "flat-1.1": 4.270 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

@@ -72,17 +72,17 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     r = subprocess.run([*EXE, *COMMON, "--max-generations", n_gen, "--workers", "1", "--out",
                         str(ref)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
+    assert len(history(ref)) == int(n_gen)
     killed = tmp_path / "killed"
     p = subprocess.Popen([*EXE, *COMMON, "--max-generations", n_gen, "--workers", "1", "--out",
                           str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
-    while time.time() - t0 < 300:
+    while time.time() - t0 < 300 and p.poll() is None:
         if (killed / "history.csv").exists() and len(history(killed)) >= 2:
             break
         time.sleep(0.01)
     p.send_signal(signal.SIGKILL)
     p.wait()
-    assert len(history(ref)) == int(n_gen)
     n_before = len(history(killed))
     assert 2 <= n_before < int(n_gen), "the kill must land mid-way for this test to mean anything"
     r = subprocess.run([*EXE, "--resume", str(killed), "--quiet"], capture_output=True,

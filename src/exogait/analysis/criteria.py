@@ -55,6 +55,12 @@ def _runs(mask: np.ndarray) -> list[int]:
     return out
 
 
+def walked(summary: dict, duration: float) -> bool:
+    """Whether a run (its ``summary.json``) walked ``duration`` s: it neither fell nor stopped
+    early."""
+    return not summary["fell"] and summary["simulated_time_s"] >= duration - 1e-9
+
+
 def check_walking(table: dict[str, np.ndarray], summary: dict, target_speed: float,
                   knee_limits_deg: tuple[float, float] = (5.0, 120.0),
                   duration: float = 10.0) -> CriteriaReport:
@@ -62,7 +68,7 @@ def check_walking(table: dict[str, np.ndarray], summary: dict, target_speed: flo
     t = table["time_s"]
     dt = float(np.median(np.diff(t)))
     checks: dict[str, tuple[bool, str]] = {}
-    done = summary["simulated_time_s"] >= duration - 1e-9 and not summary["fell"]
+    done = walked(summary, duration)
     checks["no fall"] = (done, summary["stop_reason"] + f" at {summary['simulated_time_s']} s")
     after = t >= SETTLE_S
     x = table["com_x_m"][after]

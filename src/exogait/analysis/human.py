@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exogait.analysis.criteria import walked
 from exogait.analysis.gait import leg_events
 from exogait.core.record import JOINTS
 from exogait.model.loader import MUSCLES
@@ -325,13 +326,12 @@ def robustness(model, name: str, params: np.ndarray, duration: float,
         r = simulate(model, load_scenario(name, {**over, **case}), params, duration=duration,
                      record=False)
         t = r.summary["simulated_time_s"]
-        out[label] = "walks" if not r.summary["fell"] and t >= duration - 1e-9 else \
-            f"falls at {t:.1f} s"
+        out[label] = "walks" if walked(r.summary, duration) else f"falls at {t:.1f} s"
     return out
 
 
-#: push instants of the push-timing table (docs/decisions.md D56): one stride either side of
-#: the robustness push's 5 s, in 0.1 s steps (a stride is about 1.1-1.4 s)
+#: push instants of the push-timing table (docs/decisions.md D56): 0.6 s either side of the
+#: robustness push's 5 s, in 0.1 s steps (about one stride in all: a stride is 1.1-1.4 s)
 PUSH_TIMES_S = tuple(round(ROBUSTNESS_PUSH["time"] + 0.1 * k, 1) for k in range(-6, 7))
 
 
@@ -354,7 +354,7 @@ def push_timing_tolerance(model, name: str, params: np.ndarray, duration: float,
             push = dict(ROBUSTNESS_PUSH, time=t, force=sign * ROBUSTNESS_PUSH["force"])
             scen = load_scenario(name, {**(overrides or {}), "perturbation": [push]})
             r = simulate(model, scen, params, duration=duration, record=False)
-            if r.summary["fell"] or r.summary["simulated_time_s"] < duration - 1e-9:
+            if not walked(r.summary, duration):
                 out[direction].append(t)
     return out
 
@@ -382,6 +382,6 @@ def noise_tolerance(model, name: str, params: np.ndarray, duration: float,
             scen = load_scenario(name, {**(overrides or {}),
                                         "noise": {key: level, "seed": seed}})
             r = simulate(model, scen, params, duration=duration, record=False)
-            n += int(not r.summary["fell"] and r.summary["simulated_time_s"] >= duration - 1e-9)
+            n += int(walked(r.summary, duration))
         out[f"{key.split('_')[1]} {level:g}"] = n
     return out

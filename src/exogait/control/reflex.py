@@ -342,7 +342,7 @@ def leg_sensor(side: int, offset: int) -> int:
     side : int
         0 = right, 1 = left.
     offset : int
-        One of the ``S_*`` per-leg offsets (``S_L_TA`` .. ``S_DQ_KNEE``).
+        One of the ``S_*`` per-leg offsets (``S_L_TA`` .. ``S_L_SOL``).
 
     Returns
     -------
@@ -364,7 +364,8 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     ----------
     d : Mapping[str, float]
         The paper's 29 names (:data:`PAPER_PARAM_NAMES`), each with a finite number, and any of
-        the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`); one of
+        the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`,
+        :data:`SOL_LENGTH_PARAMETERS`); one of
         those left out takes its initial value, so a parameter set of the other variants reads
         unchanged.
 
@@ -400,11 +401,12 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
 COMPLETABLE_LENGTHS: tuple[int, ...] = tuple(
     sum(len(t) for t in PARAMETER_TABLES[:k]) for k in range(1, len(PARAMETER_TABLES) + 1))
 """Lengths of a ``w`` vector :func:`complete_params` accepts: the paper's 29, with the placement
-parameters (38, the records before the push-off variant), and all of them."""
+parameters (38, the records before the push-off variant), with the push-off parameters (40, the
+records before the soleus stretch reflex), and all of them."""
 
 
 def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """A ``w`` vector of the first 29 or 38 parameters (:data:`COMPLETABLE_LENGTHS`) extended
+    """A ``w`` vector of the first 29, 38 or 40 parameters (:data:`COMPLETABLE_LENGTHS`) extended
     with the later tables' initial values (a vector of all :data:`N_PARAMS` is returned as a
     copy)."""
     w = np.asarray(w, dtype=np.float64)
@@ -415,7 +417,7 @@ def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
-    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29 or 38 is
+    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38 or 40 is
     extended by :func:`complete_params`) to a name -> value dict."""
     w = complete_params(w)
     return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}

@@ -68,6 +68,7 @@ MODEL_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("knee_free", "N m", "knee-limit torque not counted by the knee measure"),
     ("muscle_index", "-", "int64[n_legs, n_muscles_per_leg]: global muscle index"),
     ("sensor_muscles", "-", "int64[8]: per-leg muscle of each reflex sensor (_SENSOR_MUSCLES)"),
+    ("sol_muscle", "-", "per-leg index of the soleus, whose fibre length is sensor S_L_SOL"),
     ("foot_segment", "-", "int64[n_legs]: foot segment index"),
     ("thigh_segment", "-", "int64[n_legs]: thigh segment index (origin at the hip)"),
     ("hist_rows", "1", "rows of the sensor ring buffer (max delay + 1)"),
@@ -94,7 +95,8 @@ _SETTING_DEFAULTS: dict[str, Any] = {
 }
 
 #: the muscle each reflex sensor reads, in per-leg sensor-offset order (control/reflex.py S_*):
-#: fibre lengths of TA, HAM, ILI, then tendon forces of SOL, GAS, FEM, GLU, HAM
+#: fibre lengths of TA, HAM, ILI, then tendon forces of SOL, GAS, FEM, GLU, HAM (the soleus'
+#: fibre length, appended later after the leg angles, is read through ``sol_muscle``)
 _SENSOR_MUSCLES = ("TA", "HAM", "ILI", "SOL", "GAS", "FEM", "GLU", "HAM")
 
 
@@ -197,6 +199,7 @@ def compile_model(model: Model, scenario: Any, mode: str = "fast", *,
         grf_threshold=GRF_THRESHOLD_N, knee_free=KNEE_LIMIT_FREE_NM,
         muscle_index=_muscle_index(len(SIDES)),
         sensor_muscles=np.array([per_leg.index(n) for n in _SENSOR_MUSCLES], dtype=np.int64),
+        sol_muscle=per_leg.index("SOL"),
         foot_segment=np.array(SEG_FOOT, dtype=np.int64),
         thigh_segment=np.array(SEG_THIGH, dtype=np.int64),
         hist_rows=int(delays.max()) + 1,

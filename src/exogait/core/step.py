@@ -32,7 +32,6 @@ from exogait.control.reflex import (
     S_DPHI_LEG,
     S_DQ_KNEE,
     S_DQ_UB,
-    S_F_SOL,
     S_L_SOL,
     S_PHI_LEG,
     S_Q_KNEE,
@@ -148,9 +147,8 @@ def sense(m, d):
         sens[o + S_PHI_LEG] = np.arctan2(rx, ry)
         sens[o + S_DPHI_LEG] = (ry * vx - rx * vy) / (rx * rx + ry * ry)
         sens[o + S_D_COM] = d.com[Com.X] - W.origin[sf, 0]
-        # the soleus length sits after the leg block's other sensors (its offset is the last);
-        # the soleus is the muscle of the S_F_SOL force sensor
-        mu = m.muscle_index[side, m.sensor_muscles[S_F_SOL]]
+        # the soleus length sits after the leg block's other sensors (its offset is the last)
+        mu = m.muscle_index[side, m.sol_muscle]
         sens[o + S_L_SOL] = W.mus[mu, MusOut.FIBER_LENGTH] / P.l_opt[mu]
     sens[S_Q_UB] = y[IQ + 2]
     sens[S_DQ_UB] = y[IV + 2]
