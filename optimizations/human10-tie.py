@@ -1,6 +1,7 @@
 """Does a record replace its scenario's shipped gait? (ninth session; docs/decisions.md D56)
 
-Scores the shipped gait of the record's scenario and the record's ``best.params`` (default
+Scores the shipped gait of the record's scenario (or SHIPPED, the parameter file of the gait
+that was shipped when the record was judged) and the record's ``best.params`` (default
 record: the eighth session's ``human9-flat-1.0-control-s58``), each with its controller
 variant, under the shipped objective ``human_push`` with the record's weights (the shipped
 gaits' protocols differ only in weights), and under copies of that objective in which
@@ -9,11 +10,11 @@ objective's own is 5.0), a detail of the evaluation nobody would defend as meani
 J2 of both at each instant (a fall: a condition of that objective fell) and their difference in
 percent of the shipped gait's J2; counts, with ``push_timing_tolerance`` (as
 docs/validation.md does), the single-push runs each gait falls in; and says whether the record
-replaces the shipped gait by D56's rule: J2 lower by more than :data:`MARGIN_PERCENT` at the
-objective's own instant, and no more push runs fallen than the shipped gait. Writes it all to
-OUT.json.
+replaces the shipped gait by D56's rule: it walks every condition at the objective's own
+instant, its J2 there is lower by more than :data:`MARGIN_PERCENT`, and it falls in no more
+push runs than the shipped gait. Writes it all to OUT.json.
 
-Usage: python optimizations/human10-tie.py OUT.json [RECORD_FOLDER]
+Usage: python optimizations/human10-tie.py OUT.json [RECORD_FOLDER [SHIPPED]]
 """
 
 import json
@@ -38,7 +39,9 @@ variant = over.get("controller.variant", shipped_variant)
 own = f"time = {ROBUSTNESS_PUSH['time']!r}"  # "time = 5.0", as the objective file writes it
 text = objective_path(objective).read_text()
 assert text.count(own) == 2, f"{objective}: expected its two pushes at {own}"
-gaits = {"shipped": (None, shipped_variant), "challenger": (str(folder / "best.params"), variant)}
+shipped = sys.argv[3] if len(sys.argv) > 3 else None  # None: the scenario's parameter set now
+gaits = {"shipped": (shipped, shipped_variant),
+         "challenger": (str(folder / "best.params"), variant)}
 rows = []
 with tempfile.TemporaryDirectory() as tmp:
     for t in PUSH_TIMES_S:
@@ -65,13 +68,14 @@ for who, (params, var) in gaits.items():
     print(f"{who}: falls in the single pushes at {falls[who]}")
 at_own = next(j for j in rows if j["push_time_s"] == ROBUSTNESS_PUSH["time"])
 n_falls = {who: sum(len(v) for v in f.values()) for who, f in falls.items()}
-replaces = (at_own["difference_percent"] < -MARGIN_PERCENT
+replaces = (not at_own["challenger_fell"] and at_own["difference_percent"] < -MARGIN_PERCENT
             and n_falls["challenger"] <= n_falls["shipped"])
 print(f"rule (docs/decisions.md D56): J2 {at_own['difference_percent']:+.2f} % (must be below "
       f"-{MARGIN_PERCENT} %), push runs fallen {n_falls['challenger']} against the shipped "
       f"gait's {n_falls['shipped']}: {'replaces' if replaces else 'does not replace'} it")
 with open(sys.argv[1], "w") as f:
-    json.dump({"record": str(folder), "scenario": name, "objective": objective,
+    json.dump({"record": str(folder), "shipped": shipped or f"the {name} set of this version",
+               "scenario": name, "objective": objective,
                "weights": weights, "margin_percent": MARGIN_PERCENT, "replaces": replaces,
                "single_push_falls": falls, "rows": rows}, f, indent=1)
     f.write("\n")
