@@ -202,6 +202,13 @@ def test_joint_work_of_a_known_power_pattern():
         joint_work(table, MASS, after_s=100.0)
 
 
+class _FakeResult:
+    """What the tolerance functions read of a simulation: its summary."""
+
+    def __init__(self, summary):
+        self.summary = summary
+
+
 def test_noise_tolerance_counts_the_seeds_that_walk(monkeypatch):
     """Each level and seed is simulated with that noise (sd or cv, and the seed) and counted
     as walking only when it neither fell nor stopped early."""
@@ -211,16 +218,12 @@ def test_noise_tolerance_counts_the_seeds_that_walk(monkeypatch):
 
     seen = []
 
-    class _Result:
-        def __init__(self, summary):
-            self.summary = summary
-
     def fake_simulate(model, scen, params, duration, record):
         seen.append(scen.noise)
         sd, cv, seed = scen.noise
         # seed 1 falls at every level; seed 0 walks except at the signal-dependent 0.3
         fell = seed == 1 or cv == 0.3
-        return _Result({"fell": fell, "simulated_time_s": duration})
+        return _FakeResult({"fell": fell, "simulated_time_s": duration})
 
     monkeypatch.setattr(exogait.simulation, "simulate", fake_simulate)
     model = exogait.load_model()
@@ -241,17 +244,13 @@ def test_push_timing_tolerance_lists_the_instants_it_falls_at(monkeypatch):
 
     seen = []
 
-    class _Result:
-        def __init__(self, summary):
-            self.summary = summary
-
     def fake_simulate(model, scen, params, duration, record):
         (start, length, force), = scen.perturbations
         seen.append((start, length, force))
         # the backward push at 4.8 s falls; the forward one at 5.1 s stops early
         fell = force < 0 and start == 4.8
         t = duration - 1.0 if (force > 0 and start == 5.1) else duration
-        return _Result({"fell": fell, "simulated_time_s": t})
+        return _FakeResult({"fell": fell, "simulated_time_s": t})
 
     monkeypatch.setattr(exogait.simulation, "simulate", fake_simulate)
     model = exogait.load_model()
@@ -259,6 +258,6 @@ def test_push_timing_tolerance_lists_the_instants_it_falls_at(monkeypatch):
     assert falls == {"forward": [5.1], "backward": [4.8]}
     f, d = ROBUSTNESS_PUSH["force"], ROBUSTNESS_PUSH["duration"]
     assert seen == [(4.8, d, f), (5.1, d, f), (4.8, d, -f), (5.1, d, -f)]
-    # the default instants: a stride either side of the robustness push, 0.1 s apart
+    # the default instants: 0.6 s either side of the robustness push, 0.1 s apart
     assert PUSH_TIMES_S[6] == ROBUSTNESS_PUSH["time"] and len(PUSH_TIMES_S) == 13
     assert np.allclose(np.diff(PUSH_TIMES_S), 0.1)

@@ -67,14 +67,14 @@ def test_two_generations_then_resume_to_three(tmp_path):
 def test_killed_run_resumes_to_the_same_result(tmp_path):
     # Many short generations, so that the kill lands mid-run even on a fast machine (a 4-generation
     # run once finished inside one polling interval on CI).
-    n_gen = "40"
+    n_gen = 40
     ref = tmp_path / "ref"
-    r = subprocess.run([*EXE, *COMMON, "--max-generations", n_gen, "--workers", "1", "--out",
+    r = subprocess.run([*EXE, *COMMON, "--max-generations", str(n_gen), "--workers", "1", "--out",
                         str(ref)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert len(history(ref)) == int(n_gen)
+    assert len(history(ref)) == n_gen
     killed = tmp_path / "killed"
-    p = subprocess.Popen([*EXE, *COMMON, "--max-generations", n_gen, "--workers", "1", "--out",
+    p = subprocess.Popen([*EXE, *COMMON, "--max-generations", str(n_gen), "--workers", "1", "--out",
                           str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
     while time.time() - t0 < 300 and p.poll() is None:
@@ -84,7 +84,7 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     p.send_signal(signal.SIGKILL)
     p.wait()
     n_before = len(history(killed))
-    assert 2 <= n_before < int(n_gen), "the kill must land mid-way for this test to mean anything"
+    assert 2 <= n_before < n_gen, "the kill must land mid-way for this test to mean anything"
     r = subprocess.run([*EXE, "--resume", str(killed), "--quiet"], capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
