@@ -20,17 +20,18 @@ from exogait.simulation import load_params
 
 
 def scorer(scenario: str, objective: str, variant: str, params: str | None = None,
-           weights: dict[str, float] | None = None
+           weights: dict[str, float] | None = None, overrides: dict | None = None
            ) -> tuple[np.ndarray, Callable[[dict[str, float]], dict]]:
     """The start set and a function scoring it with some parameters changed.
 
-    The scenario runs with neural delays on and the controller ``variant``; ``params`` is a
+    The scenario runs with neural delays on, the controller ``variant`` and any further
+    ``overrides`` (dotted scenario keys, as ``exogait optimize --set``); ``params`` is a
     parameter file or set name (default: the scenario's set); ``weights`` replace terms'
     weights as ``exogait optimize --weight`` does. The function takes a mapping name -> value,
     sets those in a copy of the start set and returns ``evaluate_job``'s result (``J2``, each
     term, ``fell`` when any condition fell) for 20 s per condition.
     """
-    over = {"controller": {"variant": variant, "delays": True}}
+    over = {"controller.variant": variant, "controller.delays": True, **(overrides or {})}
     s = exogait.load_scenario(scenario, over)
     w0, _ = load_params(params or scenario, s)
     obj = load_objective(objective)
@@ -46,6 +47,11 @@ def scorer(scenario: str, objective: str, variant: str, params: str | None = Non
         return evaluate_job(job)
 
     return w0, j2
+
+
+def conditions_text(result: dict) -> str:
+    """J2 of each condition of a ``scorer`` result, as ``name value, ...``."""
+    return ", ".join(f"{k[3:]} {v:.3f}" for k, v in result.items() if k.startswith("J2_"))
 
 
 def record_scenario(folder: Path) -> tuple[str, dict, str]:

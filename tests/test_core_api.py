@@ -144,6 +144,20 @@ def test_the_soleus_length_sensor_reads_the_soleus(model, scenario):
         assert abs(norm(leg, "GAS")[row] - s[f"{leg}.l_SOL"]) > 1e-3  # not another muscle's
 
 
+def test_the_load_sensor_is_the_leg_load_of_the_same_step(model, scenario):
+    # the reflex sensor the gh2010_load_balance variant reads and the phase machine's load
+    # (the observation's leg_load_bw) are one quantity, taken at the same instant
+    sim = Simulation(model, scenario)
+    loads = []
+    for _ in range(60):
+        sim.step(1)
+        s = sim.sensors
+        for leg in ("r", "l"):
+            assert s[f"{leg}.load"] == s[f"{leg}.leg_load_bw"]
+            loads.append(s[f"{leg}.load"])
+    assert min(loads) < 0.05 and max(loads) > 0.5  # a swing and a stance leg were seen
+
+
 def model_hip(sim, side):
     return int(sim.model.phys.hip_idx[side])
 

@@ -1,4 +1,6 @@
-"""Golden trajectory: a 2 s paper-flat-1.0 run, hashed bit for bit, guards the hot path.
+"""Golden trajectories: a 2 s paper-flat-1.0 run (the paper's laws, no delays) and a 2 s run
+of the shipped flat-1.0 gait (Geyer & Herr's laws with foot placement, neural delays), hashed
+bit for bit, guard the hot path.
 
 The hash covers the time series columns listed in ``tests/data/golden_columns.txt`` (the 153
 columns of the first version, in that order, as float64 bytes), so adding output columns does
@@ -47,6 +49,20 @@ def trajectory_hash(columns: list[str], data: np.ndarray) -> str:
     idx = [columns.index(c) for c in COLUMNS]
     block = np.ascontiguousarray(data[:, idx], dtype=np.float64)
     return hashlib.sha256(block.tobytes()).hexdigest()
+
+
+#: the shipped flat-1.0 gait, default (fast) mode: pinned in the tenth session from the code
+#: before the gh2010_load_balance variant and its load sensor, and unchanged by them
+SHIPPED = {"sha256": "28a28545920e3fbf4ce166fb3c3629629b2d67a3ada015c44300406901cab308",
+           "distance_m": 2.1318812338031883, "metabolic_energy_J": 658.9239660565041}
+
+
+def test_golden_trajectory_of_the_shipped_gait():
+    r = simulate(load_model(), load_scenario("flat-1.0"), duration=2.0)
+    assert r.data.shape[0] == 400
+    assert r.objective_sums["metabolic_energy_J"] == SHIPPED["metabolic_energy_J"]
+    assert r.summary["distance_m"] == SHIPPED["distance_m"]
+    assert trajectory_hash(list(r.columns), r.data) == SHIPPED["sha256"]
 
 
 @pytest.mark.parametrize("mode", ["fast", "paper"])

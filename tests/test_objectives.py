@@ -60,6 +60,7 @@ DEG = math.pi / 180.0
     ("grf_rate", 0.0, 10.0, True),
     ("knee_limit_torque", 0.0, 2.0, False),
     ("max_activation", 0.0, 0.3, True),
+    ("activation_squared", 0.0, 0.0, False),
 ])
 def test_each_range_measure_against_the_time_series(model, scenario, quantity, lo, hi, squared):
     start = 0.5
@@ -81,6 +82,10 @@ def test_each_range_measure_against_the_time_series(model, scenario, quantity, l
     elif quantity == "max_activation":
         acts = np.array([ts[c] for c in sim.columns if c.endswith("_activation")])
         per = _excess(acts.max(axis=0), lo, hi, squared)
+    elif quantity == "activation_squared":
+        acts = np.array([ts[c] for c in sim.columns if c.endswith("_activation")])
+        assert acts.shape[0] == sim.model.phys.f_opt.shape[0]  # every muscle, once
+        per = _excess(np.mean(acts**2, axis=0), lo, hi, squared)
     else:
         col = {"hip_flexion": "hip_angle_deg", "knee_flexion": "knee_angle_deg",
                "ankle_angle": "ankle_angle_deg"}

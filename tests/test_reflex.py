@@ -62,6 +62,7 @@ RIGHT = {
     "dphi_leg": 2.0,
     "d_COM": -0.1,
     "l_SOL": 0.95,
+    "load": 0.8,
 }
 LEFT = {
     "l_TA": 0.8,
@@ -78,6 +79,7 @@ LEFT = {
     "dphi_leg": -1.0,
     "d_COM": 0.2,
     "l_SOL": 1.0,
+    "load": 0.3,
 }
 # Trunk 0.02 rad forward of q0_UB (q_UB - q0_UB = -0.02), pitching backward at 0.1 rad/s.
 TRUNK = {"q_UB": -0.12, "dq_UB": 0.1, "v_COM": 1.1}
@@ -97,6 +99,7 @@ _OFFSETS = {
     "dphi_leg": rf.S_DPHI_LEG,
     "d_COM": rf.S_D_COM,
     "l_SOL": rf.S_L_SOL,
+    "load": rf.S_LOAD,
 }
 
 # Expected excitations (TA, SOL, GAS, FEM, HAM, GLU, ILI) per phase, by hand from the equations.
@@ -266,11 +269,12 @@ def test_sensor_layout() -> None:
         rf.S_DPHI_LEG,
         rf.S_D_COM,
         rf.S_L_SOL,
+        rf.S_LOAD,
     ]
     assert sorted(leg) == list(range(rf.N_LEG_SENSORS))
     idx = [rf.leg_sensor(s, o) for s in (0, 1) for o in leg] + [rf.S_Q_UB, rf.S_DQ_UB,
                                                                 rf.S_V_COM]
-    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 31
+    assert sorted(idx) == list(range(rf.N_SENSORS)) and rf.N_SENSORS == 33
     assert len(rf.SENSOR_NAMES) == rf.N_SENSORS
     assert rf.SENSOR_NAMES[rf.leg_sensor(1, rf.S_F_GLU)] == "l.F_GLU"
     assert rf.SENSOR_NAMES[rf.S_Q_UB] == "q_UB"

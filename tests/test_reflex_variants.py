@@ -260,3 +260,67 @@ def test_gh2010_sol_length_adds_a_clipped_soleus_stretch_reflex_in_stance_and_li
                               excite(w, [phase, LIFTOFF], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT))
     assert rf.variant_param_names("gh2010_sol_length") == (
         rf.PARAM_NAMES[:38] + tuple(r[0] for r in rf.SOL_LENGTH_PARAMETERS))
+
+
+def test_gh2010_load_balance_scales_the_stance_trunk_feedback_by_the_leg_load():
+    p = rf.Param
+    w = W0.copy()
+    w[[p.PHI0_SW, p.K_P_ILI_SW, p.K_P_HAM_SW]] = 0.3, 0.5, 0.8  # placement terms on too
+    ref = -0.105
+    q_ub, dq_ub = -0.15, 0.2  # 0.045 rad forward of the stance reference, pitching back
+    dev = q_ub - ref
+    hist = one_row(**{"r.load": 0.4, "l.load": 1.2, "q_UB": q_ub, "dq_UB": dq_ub,
+                      "r.phi_leg": 0.2, "l.phi_leg": -0.1, "v_COM": 1.2})
+    c = rf.INITIAL_PARAMS
+    left = rf.N_MUSCLES_PER_LEG
+    for phase in (EARLY_STANCE, LATE_STANCE):
+        plus = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT, ref)
+        bal = excite(w, [phase, phase], hist, rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+        for o, load in ((0, 0.4), (left, 1.2)):
+            assert bal[o + rf.HAM] == pytest.approx(
+                max(0.0, c["C_HAM"] - load * (c["K_q_HAM"] * dev + c["K_dq_HAM"] * dq_ub)))
+            assert bal[o + rf.GLU] == pytest.approx(
+                max(0.0, c["C_GLU"] - load * (c["K_q_GLU"] * dev + c["K_dq_GLU"] * dq_ub)))
+            assert bal[o + rf.ILI] == pytest.approx(
+                max(0.0, c["C1_ILI"] + load * (c["K_q1_ILI"] * dev + c["K_dq1_ILI"] * dq_ub)))
+        assert bal[rf.HAM] != pytest.approx(plus[rf.HAM])  # the load changed something
+        hip = [o + m for o in (0, left) for m in (rf.HAM, rf.GLU, rf.ILI)]
+        others = [i for i in range(rf.N_EXCITATIONS) if i not in hip]
+        assert np.array_equal(bal[others], plus[others])
+    # an unloaded stance leg keeps only the constants; a leg at body weight is the unscaled law
+    unloaded = one_row(**{"r.load": 0.0, "l.load": 1.0, "q_UB": q_ub, "dq_UB": dq_ub})
+    bal = excite(w, [EARLY_STANCE, EARLY_STANCE], unloaded, rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+    plus = excite(w, [EARLY_STANCE, EARLY_STANCE], unloaded,
+                  rf.VARIANT_GH2010_PLUS_PLACEMENT, ref)
+    assert bal[rf.HAM] == c["C_HAM"] and bal[rf.GLU] == c["C_GLU"]
+    assert bal[rf.ILI] == c["C1_ILI"]
+    assert bal[left:] == pytest.approx(plus[left:], rel=1e-12, abs=1e-15)
+    # liftoff and swing: gh2010_plus_placement exactly
+    for phase in (LIFTOFF, EARLY_SWING, LANDING):
+        assert np.array_equal(excite(w, [phase, phase], hist, rf.VARIANT_GH2010_LOAD_BALANCE),
+                              excite(w, [phase, phase], hist, rf.VARIANT_GH2010_PLUS_PLACEMENT))
+    # the load is read with the hip delay: a newer row with another load is not seen
+    two = np.vstack([hist, hist])
+    two[1, rf.SENSOR_NAMES.index("r.load")] = 3.0
+    out = np.zeros(rf.N_EXCITATIONS)
+    rf.excitations(w, np.array([LATE_STANCE, LATE_STANCE], dtype=np.int64), two, 1,
+                   np.array([0, 0, 1], dtype=np.int64), out, rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+    assert out[rf.HAM] == pytest.approx(
+        excite(w, [LATE_STANCE, LATE_STANCE], hist, rf.VARIANT_GH2010_LOAD_BALANCE, ref)[rf.HAM])
+    assert rf.variant_param_names("gh2010_load_balance") == rf.PARAM_NAMES[:38]
+
+
+def test_gh2010_load_balance_runs_through_the_compiled_step():
+    # the scenario key, the model field and the sensor reach the kernel: from the same start,
+    # the variant changes the stance hip muscles' excitations from the first step on and
+    # leaves the ankle muscles' first excitations as they were
+    model = exogait.load_model()
+    base = exogait.load_scenario("flat-1.0")
+    bal = exogait.load_scenario("flat-1.0", {"controller.variant": "gh2010_load_balance"})
+    assert base.reflex_variant == "gh2010_plus_placement"
+    a = exogait.simulate(model, base, duration=0.3).timeseries
+    b = exogait.simulate(model, bal, duration=0.3).timeseries
+    assert a["r_TA_excitation"][0] == b["r_TA_excitation"][0]
+    hip = [f"{s}_{m}_excitation" for s in ("r", "l") for m in ("HAM", "GLU", "ILI")]
+    assert any(a[c][0] != b[c][0] for c in hip)
+    assert np.all(np.isfinite(b["com_vx_m_s"]))

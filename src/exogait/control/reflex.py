@@ -60,18 +60,20 @@ vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
   read only by the ``gh2010_sol_length`` variant);
 * ``DELAY_KNEE`` (1): FEM loop -- ``F~_FEM`` and the knee angle and rate used by ``xi``;
 * ``DELAY_HIP`` (2): HAM, GLU, ILI loops -- ``q_UB``, ``dq_UB``, ``F~_GLU``, ``l~_ILI``,
-  ``l~_HAM`` (and ``F~_HAM``, read only by the ``gh2010_swing`` variant's swing HAM law, and
-  the leg angles, centre-of-mass offset and speed read by the ``gh2010_placement`` variant's
-  swing laws).
+  ``l~_HAM`` (and ``F~_HAM``, read only by the ``gh2010_swing`` variant's swing HAM law, the
+  leg angles, centre-of-mass offset and speed read by the ``gh2010_placement`` variant's
+  swing laws, and the leg load read by the ``gh2010_load_balance`` variant's stance laws).
 
 Variants (``excitations``' ``variant``): the paper's laws above (``paper``), Geyer & Herr's
 stance reference and clipped swing ILI terms (``gh2010``), with their swing HAM law
 (``gh2010_swing``), with a foot-placement swing law after Song & Geyer (2015) and its own
 nine parameters (``gh2010_placement``, decisions.md D51), ``gh2010`` with those placement
 terms added to its swing laws (``gh2010_plus_placement``, D52), that with a constant
-push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D53), and that
+push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D53), that
 with a stretch reflex of the soleus in stance and liftoff (``gh2010_sol_length``, D57; the
-soleus length is read with the ankle delay).
+soleus length is read with the ankle delay), and that with the stance trunk feedback of HAM,
+GLU and ILI multiplied by the leg's load (``gh2010_load_balance``, D59; the load is read with
+the hip delay).
 
 The gait phases themselves are used without delay.
 """
@@ -240,8 +242,12 @@ S_D_COM = 12
 """Offset: the whole-body centre of mass ahead of this leg's ankle, m (world x)."""
 S_L_SOL = 13
 """Offset: SOL normalized fiber length l_M/l_opt (the gh2010_sol_length variant's stretch
-reflex; last, so that the earlier offsets stay as they were)."""
-N_LEG_SENSORS = 14
+reflex; after the others, so that the earlier offsets stay as they were)."""
+S_LOAD = 14
+"""Offset: the leg's load, |ground force on the foot| / body weight (the quantity the phase
+machine compares with its threshold; the gh2010_load_balance variant's stance trunk laws;
+last, so that the earlier offsets stay as they were)."""
+N_LEG_SENSORS = 15
 """Number of sensors per leg."""
 S_Q_UB = 2 * N_LEG_SENSORS
 """Global index: upper-body angle q_UB = pelvis_tilt, rad (positive = leaning backward)."""
@@ -267,6 +273,7 @@ _LEG_SENSOR_NAMES = (
     "dphi_leg",
     "d_COM",
     "l_SOL",
+    "load",
 )
 SENSOR_NAMES: tuple[str, ...] = (
     tuple(f"r.{n}" for n in _LEG_SENSOR_NAMES)
@@ -283,11 +290,13 @@ VARIANT_GH2010_PLACEMENT = 3
 VARIANT_GH2010_PLUS_PLACEMENT = 4
 VARIANT_GH2010_PUSHOFF = 5
 VARIANT_GH2010_SOL_LENGTH = 6
+VARIANT_GH2010_LOAD_BALANCE = 7
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
             "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
             "gh2010_pushoff": VARIANT_GH2010_PUSHOFF,
-            "gh2010_sol_length": VARIANT_GH2010_SOL_LENGTH}
+            "gh2010_sol_length": VARIANT_GH2010_SOL_LENGTH,
+            "gh2010_load_balance": VARIANT_GH2010_LOAD_BALANCE}
 
 #: the paper's parameters that only the swing laws replaced by ``gh2010_placement`` read
 _REPLACED_BY_PLACEMENT = ("K_F_HAM", "K_F_GLU", "K_L1_ILI", "l0_ILI", "K_q2_ILI", "K_dq2_ILI",
@@ -309,7 +318,8 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         ``gh2010_swing``; for ``gh2010_placement`` the 20 its laws still read, then its own 9;
         the 38 of those two tables for ``gh2010_plus_placement``; those 38 and the push-off
         table for ``gh2010_pushoff``; those 38 and the soleus stretch table for
-        ``gh2010_sol_length``.
+        ``gh2010_sol_length``; the 38 for ``gh2010_load_balance``, which has no parameters of
+        its own.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
@@ -317,7 +327,7 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in PUSHOFF_PARAMETERS)
     if VARIANTS[variant] == VARIANT_GH2010_SOL_LENGTH:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in SOL_LENGTH_PARAMETERS)
-    if VARIANTS[variant] == VARIANT_GH2010_PLUS_PLACEMENT:
+    if VARIANTS[variant] in (VARIANT_GH2010_PLUS_PLACEMENT, VARIANT_GH2010_LOAD_BALANCE):
         return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
         return PAPER_PARAM_NAMES
@@ -527,6 +537,15 @@ def _clip01(x: float) -> float:
     return x
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _stance_trunk(c, k_q, k_dq, dev, dq, load, scaled):
+    """A stance trunk law ``{c - k_q dev - k_dq dq}_+``, its feedback times ``load`` when
+    ``scaled`` (variant 7, D59); the unscaled form is the other variants' own expression."""
+    if scaled:
+        return _pos(c - load * (k_q * dev + k_dq * dq))
+    return _pos(c - k_q * dev - k_dq * dq)
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def excitations(
     w: np.ndarray,
@@ -583,8 +602,13 @@ def excitations(
         ``C_LS_GAS`` added inside the SOL and GAS laws in late stance and liftoff (D53).
         :data:`VARIANT_GH2010_SOL_LENGTH` (6): as 4, with the soleus stretch reflex
         ``K_L_SOL {l~_SOL - l0_SOL}_+`` added inside the SOL law in stance and liftoff (D57).
+        :data:`VARIANT_GH2010_LOAD_BALANCE` (7): as 4, with the trunk feedback of the stance
+        HAM, GLU and ILI laws (early and late stance; not their constants) multiplied by the
+        leg's load ``L`` (sensor ``S_LOAD``, read with the hip delay), e.g. ``HAM = {C_HAM -
+        L (K_q_HAM (q_UB - q_ref) + K_dq_HAM dq_UB)}_+``: a leg balances the trunk in
+        proportion to the weight it carries (after Song & Geyer 2015; D59).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 6.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 7.
 
     Raises
     ------
@@ -614,6 +638,9 @@ def excitations(
     dev = q_ub - q0
     # the stance trunk laws' deviation (the same as dev in the paper's controller)
     dev_st = dev if variant == VARIANT_PAPER else q_ub - stance_reference
+    # variant 7: the stance trunk feedback scaled by the leg's load (D59); the other variants
+    # keep their own expressions, so that their results stay bit for bit
+    scaled = variant == VARIANT_GH2010_LOAD_BALANCE
 
     for side in range(2):
         ph = phases[side]
@@ -636,6 +663,7 @@ def excitations(
         l_ili = hist[rh, b + S_L_ILI]
         l_ham = hist[rh, b + S_L_HAM]
         f_ham = hist[rh, b + S_F_HAM]
+        load = hist[rh, b + S_LOAD]
 
         # (1) TA, every phase.
         u_ta = _pos(w[Param.K_L_TA] * (l_ta - w[Param.L0_TA]) - w[Param.K_F_TA] * f_sol)
@@ -670,8 +698,8 @@ def excitations(
 
         # Swing-leg placement (variant 3): drive the leg toward the target angle, the stance
         # leg's centre-of-mass offset and the body's speed setting where the foot lands.
-        # Variant 3 uses these terms as its swing laws; variant 4 adds them to gh2010's
-        # (zero gains: gh2010 exactly). Both are zero outside swing and for variants 0-2.
+        # Variant 3 uses these terms as its swing laws; variants 4-7 add them to gh2010's
+        # (zero gains: gh2010 exactly). They are zero outside swing and for variants 0-2.
         p_ham = 0.0
         p_glu = 0.0
         p_ili = 0.0
@@ -691,8 +719,8 @@ def excitations(
 
         # (6) HAM.
         if stance:
-            u_ham = _pos(w[Param.C_HAM] - w[Param.K_Q_HAM] * dev_st
-                         - w[Param.K_DQ_HAM] * dq_ub)
+            u_ham = _stance_trunk(w[Param.C_HAM], w[Param.K_Q_HAM], w[Param.K_DQ_HAM], dev_st,
+                                  dq_ub, load, scaled)
         elif variant == VARIANT_GH2010_PLACEMENT:
             u_ham = _pos(p_ham)  # zero in liftoff
         elif variant == VARIANT_GH2010_SWING:
@@ -704,8 +732,8 @@ def excitations(
 
         # (7) GLU.
         if stance:
-            u_glu = _pos(w[Param.C_GLU] - w[Param.K_Q_GLU] * dev_st
-                         - w[Param.K_DQ_GLU] * dq_ub)
+            u_glu = _stance_trunk(w[Param.C_GLU], w[Param.K_Q_GLU], w[Param.K_DQ_GLU], dev_st,
+                                  dq_ub, load, scaled)
         elif ph == 2:
             u_glu = 0.0
         elif variant == VARIANT_GH2010_PLACEMENT:
@@ -715,8 +743,9 @@ def excitations(
 
         # (8) ILI (swing reference angle = q0_UB, decisions.md D11).
         if stance:
-            u_ili = _pos(w[Param.C1_ILI] + w[Param.K_Q1_ILI] * dev_st
-                         + w[Param.K_DQ1_ILI] * dq_ub)
+            # ILI acts the other way: negated gains (negation is exact, so the sum is as before)
+            u_ili = _stance_trunk(w[Param.C1_ILI], -w[Param.K_Q1_ILI], -w[Param.K_DQ1_ILI],
+                                  dev_st, dq_ub, load, scaled)
         elif ph == 2:
             u_ili = w[Param.C2_ILI]
         elif variant == VARIANT_GH2010_PLACEMENT:

@@ -143,6 +143,7 @@ QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
     ("grf_rate", "BW/s", 1.0, True, "|rate of change| of the normal ground force on the foot"),
     ("stride_time", "s", 1.0, True, "the leg's last stride time, heel strike to heel strike "
      "(counted from its second heel strike on)"),
+    ("activation_squared", "1", 1.0, False, "mean over the muscles of activation squared"),
 )
 Quantity = IntEnum("Quantity", [(n.upper(), i) for i, (n, _, _, _, _) in
                                 enumerate(QUANTITY_TABLE)])

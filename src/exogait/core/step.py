@@ -33,6 +33,7 @@ from exogait.control.reflex import (
     S_DQ_KNEE,
     S_DQ_UB,
     S_L_SOL,
+    S_LOAD,
     S_PHI_LEG,
     S_Q_KNEE,
     S_Q_UB,
@@ -147,16 +148,18 @@ def sense(m, d):
         sens[o + S_PHI_LEG] = np.arctan2(rx, ry)
         sens[o + S_DPHI_LEG] = (ry * vx - rx * vy) / (rx * rx + ry * ry)
         sens[o + S_D_COM] = d.com[Com.X] - W.origin[sf, 0]
-        # the soleus length sits after the leg block's other sensors (its offset is the last)
+        # the soleus length and the load sit after the leg block's other sensors
         mu = m.muscle_index[side, m.sol_muscle]
         sens[o + S_L_SOL] = W.mus[mu, MusOut.FIBER_LENGTH] / P.l_opt[mu]
+        # the leg load before the push, so that a delayed loop can read it (sensor S_LOAD)
+        fx, fy = _leg_force(P, W, side)
+        d.leg_load[side] = np.sqrt(fx * fx + fy * fy) / m.body_weight
+        sens[o + S_LOAD] = d.leg_load[side]
     sens[S_Q_UB] = y[IQ + 2]
     sens[S_DQ_UB] = y[IV + 2]
     sens[S_V_COM] = d.com[Com.VX]
     d.counters[Counter.HEAD] = push_sensors(d.hist, d.counters[Counter.HEAD], sens)
     for side in range(m.muscle_index.shape[0]):
-        fx, fy = _leg_force(P, W, side)
-        d.leg_load[side] = np.sqrt(fx * fx + fy * fy) / m.body_weight
         sf = m.foot_segment[side]
         px, _ = body_point(sf, P.com[sf, 0], P.com[sf, 1], W.theta, W.origin)
         d.foot_offset[side] = px - W.origin[m.thigh_segment[side], 0]
@@ -442,6 +445,11 @@ def range_measures(m, d):
             for mu in range(P.f_opt.shape[0]):
                 amax = max(amax, y[IA + mu])
             acc = _excess(amax, lo, hi, pen)
+        elif q == Quantity.ACTIVATION_SQUARED:
+            a2 = 0.0
+            for mu in range(P.f_opt.shape[0]):
+                a2 += y[IA + mu] * y[IA + mu]
+            acc = _excess(a2 / P.f_opt.shape[0], lo, hi, pen)
         else:
             for side in range(n_legs):
                 if q == Quantity.HIP_FLEXION:
