@@ -144,16 +144,27 @@ def test_the_soleus_length_sensor_reads_the_soleus(model, scenario):
         assert abs(norm(leg, "GAS")[row] - s[f"{leg}.l_SOL"]) > 1e-3  # not another muscle's
 
 
-def test_the_load_sensor_is_the_leg_load_of_the_same_step(model, scenario):
-    # the reflex sensor the gh2010_load_balance variant reads and the phase machine's load
-    # (the observation's leg_load_bw) are one quantity, taken at the same instant
+def test_the_load_sensor_is_the_ground_force_over_body_weight(model, scenario):
+    # the reflex sensor the gh2010_load_balance variant reads: at the recorded row of the same
+    # instant (found by the TA length sensor), |recorded ground force on the foot| / body weight
+    # (the phase machine's load, the observation's leg_load_bw, is that same value)
+    r = exogait.simulate(model, scenario, duration=0.3)
+    names = model.muscle_names()
     sim = Simulation(model, scenario)
     loads = []
-    for _ in range(60):
-        sim.step(1)
+    for _ in range(6):
+        sim.step(10)
         s = sim.sensors
         for leg in ("r", "l"):
-            assert s[f"{leg}.load"] == s[f"{leg}.leg_load_bw"]
+            l_ta = (r.timeseries[f"{leg}_TA_fiber_length_m"]
+                    / model.l_opt[names.index(f"{leg}_TA")])
+            row = int(np.argmin(np.abs(l_ta - s[f"{leg}.l_TA"])))
+            assert l_ta[row] == pytest.approx(s[f"{leg}.l_TA"], rel=1e-12)
+            force = np.hypot(r.timeseries[f"{leg}_grf_x_N"][row],
+                             r.timeseries[f"{leg}_grf_y_N"][row])
+            assert s[f"{leg}.load"] == pytest.approx(force / sim.model.body_weight, rel=1e-9,
+                                                     abs=1e-12)
+            assert s[f"{leg}.leg_load_bw"] == s[f"{leg}.load"]
             loads.append(s[f"{leg}.load"])
     assert min(loads) < 0.05 and max(loads) > 0.5  # a swing and a stance leg were seen
 

@@ -155,14 +155,13 @@ def sense(m, d):
         fx, fy = _leg_force(P, W, side)
         d.leg_load[side] = np.sqrt(fx * fx + fy * fy) / m.body_weight
         sens[o + S_LOAD] = d.leg_load[side]
+        # the foot ahead of the hip, for the phase machine (not a reflex sensor)
+        px, _ = body_point(sf, P.com[sf, 0], P.com[sf, 1], W.theta, W.origin)
+        d.foot_offset[side] = px - W.origin[sh, 0]
     sens[S_Q_UB] = y[IQ + 2]
     sens[S_DQ_UB] = y[IV + 2]
     sens[S_V_COM] = d.com[Com.VX]
     d.counters[Counter.HEAD] = push_sensors(d.hist, d.counters[Counter.HEAD], sens)
-    for side in range(m.muscle_index.shape[0]):
-        sf = m.foot_segment[side]
-        px, _ = body_point(sf, P.com[sf, 0], P.com[sf, 1], W.theta, W.origin)
-        d.foot_offset[side] = px - W.origin[m.thigh_segment[side], 0]
 
 
 @njit(cache=True, nogil=True, _nrt=False)
