@@ -1,7 +1,9 @@
 """Does a record replace its scenario's shipped gait? (ninth session; docs/decisions.md D56)
 
-Scores the shipped gait of the record's scenario (or SHIPPED, the parameter file of the gait
-that was shipped when the record was judged) and the record's ``best.params`` (default
+Scores the shipped gait of the record's scenario (or SHIPPED, the gait that was shipped when
+the record was judged: its record folder, whose ``best.params`` is run with that record's
+controller variant, or a parameter file, run with the scenario's variant) and the record's
+``best.params`` (default
 record: the eighth session's ``human9-flat-1.0-control-s58``), each with its controller
 variant, under the shipped objective ``human_push`` with the record's weights (the shipped
 gaits' protocols differ only in weights), and under copies of that objective in which
@@ -40,7 +42,11 @@ own = f"time = {ROBUSTNESS_PUSH['time']!r}"  # "time = 5.0", as the objective fi
 text = objective_path(objective).read_text()
 assert text.count(own) == 2, f"{objective}: expected its two pushes at {own}"
 shipped = sys.argv[3] if len(sys.argv) > 3 else None  # None: the scenario's parameter set now
-gaits = {"shipped": (shipped, shipped_variant),
+shipped_params = shipped
+if shipped is not None and Path(shipped).is_dir():  # a record: its gait with its own variant
+    shipped_params = str(Path(shipped) / "best.params")
+    shipped_variant = record_scenario(Path(shipped))[1].get("controller.variant", shipped_variant)
+gaits = {"shipped": (shipped_params, shipped_variant),
          "challenger": (str(folder / "best.params"), variant)}
 rows = []
 with tempfile.TemporaryDirectory() as tmp:

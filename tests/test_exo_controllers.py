@@ -23,7 +23,7 @@ def scenario_file(tmp_path, exo: str, name="s"):
         params = "flat-1.0"
         [controller]          # the shipped gait's settings
         delays = true
-        variant = "gh2010_plus_placement"
+        variant = "gh2010_load_balance"
         [exoskeleton]
         {exo}
         """))

@@ -36,7 +36,7 @@ def base(tmp_path_factory) -> dict[str, str]:
     # the shipped file's own [controller] table, with the delays spelled out as a list
     scen = scen[:scen.index("\n[controller]")]
     scen += ('\n[controller]\ndelays = [0.02, 0.01, 0.005]\n'
-             'variant = "gh2010_plus_placement"\nload_threshold = 0.1\n')
+             'variant = "gh2010_load_balance"\nload_threshold = 0.1\n')
     return {"scenario.toml": scen,
             "walk.params": _pkg("params", "flat-1.0.params").read_text(),
             "init.toml": _pkg("model", "init_gait10.toml").read_text(),

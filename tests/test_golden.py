@@ -1,6 +1,8 @@
-"""Golden trajectories: a 2 s paper-flat-1.0 run (the paper's laws, no delays) and a 2 s run
-of the shipped flat-1.0 gait (Geyer & Herr's laws with foot placement, neural delays), hashed
-bit for bit, guard the hot path.
+"""Golden trajectories guard the hot path, hashed bit for bit: a 2 s paper-flat-1.0 run (the
+paper's laws, no delays), a 2 s run of the flat-1.0 gait shipped from the seventh to the tenth
+session (Geyer & Herr's laws with foot placement, neural delays; its parameters kept in
+``tests/data``) and a 2 s run of the shipped flat-1.0 gait (those laws with load-scaled trunk
+balance).
 
 The hash covers the time series columns listed in ``tests/data/golden_columns.txt`` (the 153
 columns of the first version, in that order, as float64 bytes), so adding output columns does
@@ -51,18 +53,36 @@ def trajectory_hash(columns: list[str], data: np.ndarray) -> str:
     return hashlib.sha256(block.tobytes()).hexdigest()
 
 
-#: the shipped flat-1.0 gait, default (fast) mode: pinned in the tenth session from the code
-#: before the gh2010_load_balance variant and its load sensor, and unchanged by them
-SHIPPED = {"sha256": "28a28545920e3fbf4ce166fb3c3629629b2d67a3ada015c44300406901cab308",
-           "distance_m": 2.1318812338031883, "metabolic_energy_J": 658.9239660565041}
+#: the flat-1.0 gait shipped from the seventh to the tenth session (gh2010_plus_placement),
+#: default (fast) mode: pinned in the tenth session from the code before the
+#: gh2010_load_balance variant and its load sensor, and unchanged by them
+PLACEMENT = {"sha256": "28a28545920e3fbf4ce166fb3c3629629b2d67a3ada015c44300406901cab308",
+             "distance_m": 2.1318812338031883, "metabolic_energy_J": 658.9239660565041}
+PLACEMENT_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-placement.params"
+
+#: the flat-1.0 gait shipped in the eleventh session (gh2010_load_balance), default mode:
+#: pinned when it was shipped
+SHIPPED = {"sha256": "c96b6b319ff71e1b981aed02165740c5ce4e77d6a1e16b747a6867a9412a800e",
+           "distance_m": 2.068718887995072, "metabolic_energy_J": 658.2061790927654}
+
+
+def _check(r, ref: dict) -> None:
+    assert r.data.shape[0] == 400
+    assert r.objective_sums["metabolic_energy_J"] == ref["metabolic_energy_J"]
+    assert r.summary["distance_m"] == ref["distance_m"]
+    assert trajectory_hash(list(r.columns), r.data) == ref["sha256"]
+
+
+def test_golden_trajectory_of_the_placement_gait():
+    scen = load_scenario("flat-1.0", {"params": str(PLACEMENT_PARAMS),
+                                      "controller.variant": "gh2010_plus_placement"})
+    _check(simulate(load_model(), scen, duration=2.0), PLACEMENT)
 
 
 def test_golden_trajectory_of_the_shipped_gait():
-    r = simulate(load_model(), load_scenario("flat-1.0"), duration=2.0)
-    assert r.data.shape[0] == 400
-    assert r.objective_sums["metabolic_energy_J"] == SHIPPED["metabolic_energy_J"]
-    assert r.summary["distance_m"] == SHIPPED["distance_m"]
-    assert trajectory_hash(list(r.columns), r.data) == SHIPPED["sha256"]
+    scen = load_scenario("flat-1.0")
+    assert scen.reflex_variant == "gh2010_load_balance"
+    _check(simulate(load_model(), scen, duration=2.0), SHIPPED)
 
 
 @pytest.mark.parametrize("mode", ["fast", "paper"])

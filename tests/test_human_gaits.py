@@ -1,7 +1,8 @@
 """The shipped human-like gaits (default scenarios: neural delays on, gh2010 laws with foot
-placement added in swing, objective "human"): each walks, holds its speed, survives a slope
-change and a push without re-optimising, and keeps the human-likeness it was shipped with
-(docs/validation.md has the full comparison with the targets, at 20 s as here)."""
+placement added in swing, at flat-1.0 and flat-1.1 also the load-scaled trunk balance,
+objective "human"): each walks, holds its speed, survives a slope change and a push without
+re-optimising, and keeps the human-likeness it was shipped with (docs/validation.md has the
+full comparison with the targets, at 20 s as here)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,9 @@ import exogait
 from exogait.analysis.human import gait_measures
 
 SCENARIOS = ["flat-0.9", "flat-1.0", "flat-1.1", "uphill-1.0"]
+#: the reflex laws each shipped gait was optimised with (docs/decisions.md D52, D59)
+VARIANT = {"flat-0.9": "gh2010_plus_placement", "flat-1.0": "gh2010_load_balance",
+           "flat-1.1": "gh2010_load_balance", "uphill-1.0": "gh2010_plus_placement"}
 DURATION = 20.0
 
 
@@ -25,7 +29,7 @@ def model():
 def test_walks_with_delays_and_holds_speed(model, name):
     scen = exogait.load_scenario(name)
     assert scen.delays == (0.02, 0.01, 0.005)
-    assert scen.reflex_variant == "gh2010_plus_placement"
+    assert scen.reflex_variant == VARIANT[name]
     assert scen.params_source == name
     r = exogait.simulate(model, scen, duration=DURATION)
     assert not r.summary["fell"] and r.summary["simulated_time_s"] == DURATION
@@ -61,13 +65,13 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
-    "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg", "cadence_steps_per_min"],
-    "flat-1.1": [*FLAT_MET, "cadence_steps_per_min"],
+    "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg", "grf_second_peak_bw"],
+    "flat-1.1": [*FLAT_MET, "grf_second_peak_bw", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.034 * 1.02, "flat-1.0": 4.164 * 1.02, "flat-1.1": 4.226 * 1.02,
+COT_AT_MOST = {"flat-0.9": 4.034 * 1.02, "flat-1.0": 4.211 * 1.02, "flat-1.1": 4.567 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

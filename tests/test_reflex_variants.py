@@ -315,9 +315,10 @@ def test_gh2010_load_balance_runs_through_the_compiled_step():
     # the variant changes the stance hip muscles' excitations from the first step on and
     # leaves the ankle muscles' first excitations as they were
     model = exogait.load_model()
-    base = exogait.load_scenario("flat-1.0")
+    base = exogait.load_scenario("flat-1.0", {"controller.variant": "gh2010_plus_placement"})
     bal = exogait.load_scenario("flat-1.0", {"controller.variant": "gh2010_load_balance"})
-    assert base.reflex_variant == "gh2010_plus_placement"
+    assert (base.reflex_variant, bal.reflex_variant) == ("gh2010_plus_placement",
+                                                         "gh2010_load_balance")
     a = exogait.simulate(model, base, duration=0.3).timeseries
     b = exogait.simulate(model, bal, duration=0.3).timeseries
     assert a["r_TA_excitation"][0] == b["r_TA_excitation"][0]
