@@ -1,10 +1,10 @@
 """Does a record replace its scenario's shipped gait? (ninth session; docs/decisions.md D56)
 
 Scores the shipped gait of the record's scenario (or SHIPPED, the gait that was shipped when
-the record was judged: its record folder, whose ``best.params`` is run with that record's
-controller variant, or a parameter file, run with the scenario's variant) and the record's
-``best.params`` (default
-record: the eighth session's ``human9-flat-1.0-control-s58``), each with its controller
+the record was judged: its record folder or that folder's ``best.params``, run with that
+record's controller variant, or another parameter file, run with the scenario's variant) and
+the record's ``best.params`` (default record: the eighth session's
+``human9-flat-1.0-control-s58``), each with its controller
 variant, under the shipped objective ``human_push`` with the record's weights (the shipped
 gaits' protocols differ only in weights), and under copies of that objective in which
 only the instant of its two 50 N pushes moves (:data:`PUSH_TIMES_S`, 4.4 .. 5.6 s; the
@@ -43,9 +43,12 @@ text = objective_path(objective).read_text()
 assert text.count(own) == 2, f"{objective}: expected its two pushes at {own}"
 shipped = sys.argv[3] if len(sys.argv) > 3 else None  # None: the scenario's parameter set now
 shipped_params = shipped
-if shipped is not None and Path(shipped).is_dir():  # a record: its gait with its own variant
-    shipped_params = str(Path(shipped) / "best.params")
-    shipped_variant = record_scenario(Path(shipped))[1].get("controller.variant", shipped_variant)
+if shipped is not None:  # a record (or its best.params): that gait with the record's variant
+    record = Path(shipped) if Path(shipped).is_dir() else Path(shipped).parent
+    if Path(shipped).is_dir():
+        shipped_params = str(record / "best.params")
+    if (record / "config.json").exists():
+        shipped_variant = record_scenario(record)[1].get("controller.variant", shipped_variant)
 gaits = {"shipped": (shipped_params, shipped_variant),
          "challenger": (str(folder / "best.params"), variant)}
 rows = []

@@ -65,6 +65,8 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
+    # flat-1.0's second GRF peak is 1.0004 BW, just inside the band: the run is bitwise
+    # reproducible (tests/test_golden.py pins this gait), so a loss here is a changed gait
     "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg", "grf_second_peak_bw"],
     "flat-1.1": [*FLAT_MET, "grf_second_peak_bw", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,

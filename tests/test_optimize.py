@@ -267,7 +267,7 @@ def test_a_variant_searches_only_the_parameters_it_reads(tmp_path):
 def test_a_checkpoint_from_before_the_variant_field_resumes_as_it_ran(tmp_path):
     # human2-flat-1.1-ipop (stopped, kept resumable) was made when flat-1.1 used gh2010 and
     # the config had no variant: it resumes with 29 dimensions and gh2010 pinned, though the
-    # scenario file now names gh2010_plus_placement
+    # scenario file now names another variant (gh2010_load_balance)
     import shutil
 
     from exogait.control import reflex as rf
