@@ -45,7 +45,7 @@ shipped = sys.argv[3] if len(sys.argv) > 3 else None  # None: the scenario's par
 shipped_params = shipped
 if shipped is not None:  # a record (or its best.params): that gait with the record's variant
     record = Path(shipped) if Path(shipped).is_dir() else Path(shipped).parent
-    if Path(shipped).is_dir():
+    if record == Path(shipped):
         shipped_params = str(record / "best.params")
     if (record / "config.json").exists():
         shipped_variant = record_scenario(record)[1].get("controller.variant", shipped_variant)
