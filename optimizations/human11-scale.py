@@ -5,7 +5,8 @@ is below 1 BW through most of early stance and liftoff, so a gait tuned without 
 balances its trunk more weakly under it (the flat-1.0 gait shipped in the tenth session falls
 in four of the five ``human_push`` conditions). This scores the scenario's shipped set (at the
 time it runs: the tenth session's outputs are of ``human8-flat-1.0-s46-s48``, the eleventh's
-of ``human10-flat-1.1-push2`` and ``human10-uphill-1.0-push2``) with those six trunk gains
+of ``human10-flat-1.1-push2`` and ``human10-uphill-1.0-push2``, the twelfth's of
+``human10-flat-0.9-push2`` and ``human10-uphill-1.0-push2``) with those six trunk gains
 (``K_q_HAM``, ``K_dq_HAM``, ``K_q_GLU``, ``K_dq_GLU``, ``K_q1_ILI``, ``K_dq1_ILI``) multiplied
 by WRITE and by each further FACTOR, under OBJECTIVE as step 2 of ``exogait optimize`` would,
 prints J2 and each condition's, and writes the set of WRITE to OUT.params (the search's start).
