@@ -69,7 +69,8 @@ MET = {
     # reproducible (tests/test_golden.py pins this gait), so a loss here is a changed gait
     "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg", "grf_second_peak_bw"],
     # flat-1.1's lowest force before the first GRF peak is 0.505 BW, just inside its band:
-    # runs are deterministic, so a loss here is a changed gait
+    # runs are deterministic and its variant's step is pinned by tests/test_golden.py (the
+    # flat-1.0 gait), so a loss here is a changed gait or step
     "flat-1.1": [*FLAT_MET, "grf_second_peak_bw", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
