@@ -1,8 +1,9 @@
 """Golden trajectories guard the hot path, hashed bit for bit: a 2 s paper-flat-1.0 run (the
 paper's laws, no delays), a 2 s run of the flat-1.0 gait shipped from the seventh to the tenth
-session (Geyer & Herr's laws with foot placement, neural delays; its parameters kept in
-``tests/data``) and a 2 s run of the shipped flat-1.0 gait (those laws with load-scaled trunk
-balance).
+session (Geyer & Herr's laws with foot placement, neural delays) and a 2 s run of the
+flat-1.0 gait shipped from the eleventh to the fourteenth session (those laws with load-scaled
+trunk balance); the two gaits' parameters are kept in ``tests/data``, so shipping a new gait
+does not move a hash.
 
 The hash covers the time series columns listed in ``tests/data/golden_columns.txt`` (the 153
 columns of the first version, in that order, as float64 bytes), so adding output columns does
@@ -60,10 +61,11 @@ PLACEMENT = {"sha256": "28a28545920e3fbf4ce166fb3c3629629b2d67a3ada015c443004069
              "distance_m": 2.1318812338031883, "metabolic_energy_J": 658.9239660565041}
 PLACEMENT_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-placement.params"
 
-#: the flat-1.0 gait shipped in the eleventh session (gh2010_load_balance), default mode:
-#: pinned when it was shipped
-SHIPPED = {"sha256": "c96b6b319ff71e1b981aed02165740c5ce4e77d6a1e16b747a6867a9412a800e",
+#: the flat-1.0 gait shipped from the eleventh to the fourteenth session
+#: (gh2010_load_balance), default mode: pinned when it was shipped
+LOAD_BALANCE = {"sha256": "c96b6b319ff71e1b981aed02165740c5ce4e77d6a1e16b747a6867a9412a800e",
            "distance_m": 2.068718887995072, "metabolic_energy_J": 658.2061790927654}
+LOAD_BALANCE_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-load.params"
 
 
 def _check(r, ref: dict) -> None:
@@ -79,10 +81,10 @@ def test_golden_trajectory_of_the_placement_gait():
     _check(simulate(load_model(), scen, duration=2.0), PLACEMENT)
 
 
-def test_golden_trajectory_of_the_shipped_gait():
-    scen = load_scenario("flat-1.0")
+def test_golden_trajectory_of_the_load_balance_gait():
+    scen = load_scenario("flat-1.0", {"params": str(LOAD_BALANCE_PARAMS)})
     assert scen.reflex_variant == "gh2010_load_balance"
-    _check(simulate(load_model(), scen, duration=2.0), SHIPPED)
+    _check(simulate(load_model(), scen, duration=2.0), LOAD_BALANCE)
 
 
 @pytest.mark.parametrize("mode", ["fast", "paper"])

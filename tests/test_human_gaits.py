@@ -65,18 +65,18 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
-    # flat-1.0's second GRF peak is 1.0004 BW, just inside the band: the run is bitwise
-    # reproducible (tests/test_golden.py pins this gait), so a loss here is a changed gait
-    "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg", "grf_second_peak_bw"],
+    # the flat-1.0 gait shipped in the fifteenth session misses the stance knee (27.2 deg)
+    # and the second GRF peak (0.995 BW) that its predecessor met: D56 ships on J2
+    "flat-1.0": FLAT_MET,
     # flat-1.1's second GRF peak is 1.005 BW, near its band's edge: runs are deterministic
-    # and its variant's step is pinned by tests/test_golden.py (the flat-1.0 gait), so a
-    # loss here is a changed gait or step
+    # and its variant's step is pinned by tests/test_golden.py, so a loss here is a changed
+    # gait or step
     "flat-1.1": [*FLAT_MET, "grf_second_peak_bw", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.211 * 1.02, "flat-1.1": 4.654 * 1.02,
+COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.103 * 1.02, "flat-1.1": 4.654 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

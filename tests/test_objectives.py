@@ -134,6 +134,30 @@ def test_stride_time_measure(model, scenario):
     assert sim.data.range_sums[0] / n == pytest.approx(total / n, rel=1e-9)
 
 
+def test_stance_knee_flexion_measure(model, scenario):
+    # the knee counts only while its leg is in early or late stance (phases 0, 1 in the
+    # recorded phase column): not in liftoff, whose knee flexes towards swing, nor in swing
+    lo, hi = -5 * DEG, 12 * DEG
+    rm = RangeMeasure(Quantity.STANCE_KNEE_FLEXION, lo, hi, Penalty.SQUARED, 0.5)
+    n = 600
+    sim = Simulation(model, scenario, record=n + 1, range_measures=(rm,))
+    sim.step(n)
+    ts = {c: sim.data.rec[:n, i] for i, c in enumerate(sim.columns)}
+    keep = ts["time_s"] >= 0.5 - 1e-12
+    per, counted_swing = 0.0, False
+    for s in ("r", "l"):
+        weight_bearing = ts[f"{s}_phase"] <= 1
+        x = ts[f"{s}_knee_angle_deg"] * DEG
+        per = per + np.where(weight_bearing, _excess(x, lo, hi, True), 0.0)
+        # the check can fail: outside stance this knee passes the band
+        counted_swing |= bool(np.any(keep & ~weight_bearing & (x > hi)))
+    assert counted_swing
+    assert sim.data.range_steps[0] == keep.sum()
+    got = sim.data.range_sums[0] / sim.data.range_steps[0]
+    assert got > 0.0
+    assert got == pytest.approx(float(np.mean(per[keep])), rel=1e-9, abs=1e-15)
+
+
 def test_pelvis_acceleration_measure(model, scenario):
     rm = RangeMeasure(Quantity.PELVIS_ACCELERATION, 0.0, 1.0, Penalty.SQUARED, 0.0)
     sim = Simulation(model, scenario, range_measures=(rm,))

@@ -144,6 +144,9 @@ QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
     ("stride_time", "s", 1.0, True, "the leg's last stride time, heel strike to heel strike "
      "(counted from its second heel strike on)"),
     ("activation_squared", "1", 1.0, False, "mean over the muscles of activation squared"),
+    ("stance_knee_flexion", "deg", 0.017453292519943295, True,
+     "knee flexion (+flexion) from the leg's heel strike to the other leg's (early and late "
+     "stance, not liftoff)"),
 )
 Quantity = IntEnum("Quantity", [(n.upper(), i) for i, (n, _, _, _, _) in
                                 enumerate(QUANTITY_TABLE)])

@@ -25,7 +25,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from exogait.control.phases import EARLY_STANCE, EARLY_SWING, LANDING, initial_phase, update_phase
+from exogait.control.phases import (
+    EARLY_STANCE,
+    EARLY_SWING,
+    LANDING,
+    LATE_STANCE,
+    initial_phase,
+    update_phase,
+)
 from exogait.control.reflex import (
     N_LEG_SENSORS,
     S_D_COM,
@@ -454,6 +461,11 @@ def range_measures(m, d):
                 if q == Quantity.HIP_FLEXION:
                     x = y[IQ + P.hip_idx[side]]
                 elif q == Quantity.KNEE_FLEXION:
+                    x = -y[IQ + P.knee_idx[side]]
+                elif q == Quantity.STANCE_KNEE_FLEXION:
+                    # the weight-bearing knee only: liftoff's knee flexes to swing, as a person's
+                    if d.phases[side] != EARLY_STANCE and d.phases[side] != LATE_STANCE:
+                        continue
                     x = -y[IQ + P.knee_idx[side]]
                 elif q == Quantity.ANKLE_ANGLE:
                     x = y[IQ + P.ankle_idx[side]]
