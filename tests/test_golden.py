@@ -64,7 +64,7 @@ PLACEMENT_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-placement.p
 #: the flat-1.0 gait shipped from the eleventh to the fourteenth session
 #: (gh2010_load_balance), default mode: pinned when it was shipped
 LOAD_BALANCE = {"sha256": "c96b6b319ff71e1b981aed02165740c5ce4e77d6a1e16b747a6867a9412a800e",
-           "distance_m": 2.068718887995072, "metabolic_energy_J": 658.2061790927654}
+                "distance_m": 2.068718887995072, "metabolic_energy_J": 658.2061790927654}
 LOAD_BALANCE_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-load.params"
 
 

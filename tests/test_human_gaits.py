@@ -76,7 +76,7 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.103 * 1.02, "flat-1.1": 4.654 * 1.02,
+COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.103 * 1.02, "flat-1.1": 4.449 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

@@ -144,14 +144,16 @@ def test_stance_knee_flexion_measure(model, scenario):
     sim.step(n)
     ts = {c: sim.data.rec[:n, i] for i, c in enumerate(sim.columns)}
     keep = ts["time_s"] >= 0.5 - 1e-12
-    per, counted_swing = 0.0, False
+    per, past_in_liftoff, past_in_swing = 0.0, False, False
     for s in ("r", "l"):
-        weight_bearing = ts[f"{s}_phase"] <= 1
+        phase = ts[f"{s}_phase"]
+        weight_bearing = phase <= 1
         x = ts[f"{s}_knee_angle_deg"] * DEG
         per = per + np.where(weight_bearing, _excess(x, lo, hi, True), 0.0)
-        # the check can fail: outside stance this knee passes the band
-        counted_swing |= bool(np.any(keep & ~weight_bearing & (x > hi)))
-    assert counted_swing
+        # the check can fail: in liftoff (2) and in swing (3, 4) this knee passes the band
+        past_in_liftoff |= bool(np.any(keep & (phase == 2) & (x > hi)))
+        past_in_swing |= bool(np.any(keep & (phase >= 3) & (x > hi)))
+    assert past_in_liftoff and past_in_swing
     assert sim.data.range_steps[0] == keep.sum()
     got = sim.data.range_sums[0] / sim.data.range_steps[0]
     assert got > 0.0
