@@ -1,8 +1,9 @@
 """The shipped human-like gaits (default scenarios: neural delays on, gh2010 laws with foot
-placement added in swing, at flat-1.0 and flat-1.1 also the load-scaled trunk balance,
-objective "human"): each walks, holds its speed, survives a slope change and a push without
-re-optimising, and keeps the human-likeness it was shipped with (docs/validation.md has the
-full comparison with the targets, at 20 s as here)."""
+placement added in swing, at flat-1.0 and flat-1.1 also the load-scaled trunk balance, chosen
+under the objective "human_push", with the stance knee band since D63): each walks, holds its
+speed, survives a slope change and a push without re-optimising, and keeps the human-likeness
+it was shipped with (docs/validation.md has the full comparison with the targets, at 20 s as
+here)."""
 
 from __future__ import annotations
 
@@ -52,12 +53,14 @@ def test_survives_a_slope_change_and_a_push(model, name):
 
 #: the targets (exogait.analysis.human.TARGETS) each shipped gait met when it was shipped
 #: (docs/validation.md, 20 s runs); a gait that loses one fails here
-#: uphill the targets are for information (docs/validation.md); these held when shipped
-# (the uphill gait's swing hip, 40.00 deg against <= 40, sits on the band's edge: not held here)
-UPHILL_MET = ["trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
-              "grf_min_before_first_peak_bw", "grf_trough_below_both_peaks",
-              "saturated_percent_of_cycle"]
-UPHILL_COT = 8.347
+#: uphill the targets are for information (docs/validation.md); these held when shipped (the
+#: sixteenth session's uphill gait, searched with the stance knee band, D63, leans 8.9 deg and
+#: saturates a muscle 2.0 % of the cycle, which its predecessor did not, and plantarflexes
+#: 10.4 deg at toe-off, which its predecessor did not)
+UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
+              "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
+              "grf_trough_below_both_peaks"]
+UPHILL_COT = 8.283
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
@@ -65,18 +68,19 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
-    # the flat-1.0 gait shipped in the fifteenth session misses the stance knee (27.2 deg)
-    # and the second GRF peak (0.995 BW) that its predecessor met: D56 ships on J2
-    "flat-1.0": FLAT_MET,
-    # flat-1.1's second GRF peak is 1.005 BW, near its band's edge: runs are deterministic
-    # and its variant's step is pinned by tests/test_golden.py, so a loss here is a changed
-    # gait or step
-    "flat-1.1": [*FLAT_MET, "grf_second_peak_bw", "cadence_steps_per_min"],
+    # the flat-1.0 gait of the sixteenth session (chosen under the objective with the stance
+    # knee band, D63) meets the stance knee again (24.2 deg); its second GRF peak is 0.991 BW
+    "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg"],
+    # flat-1.1 of the sixteenth session (D63) meets the stance knee (23.2 deg) and loses the
+    # second GRF peak (0.989 BW) its predecessor met; its cadence, 96.9 steps/min, is near the
+    # band's edge: runs are deterministic and its variant's step is pinned by
+    # tests/test_golden.py, so a loss here is a changed gait or step
+    "flat-1.1": [*FLAT_MET, "stance_knee_peak_deg", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.103 * 1.02, "flat-1.1": 4.449 * 1.02,
+COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.049 * 1.02, "flat-1.1": 4.472 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

@@ -40,10 +40,12 @@ def test_generator_is_deterministic_and_standard_normal():
 
 
 def scenario(tmp_path, noise: str = ""):
+    """The shipped flat-1.0 gait with its own reflex-law variant, and ``noise``."""
+    variant = exogait.load_scenario("flat-1.0").reflex_variant
     p = tmp_path / "noisy.toml"
     p.write_text('target_speed = 1.0\nparams = "flat-1.0"\n[exoskeleton]\n'
                  'controller = "transparent"\n[controller]\ndelays = true\n'
-                 f'variant = "gh2010_plus_placement"\n{noise}')
+                 f'variant = "{variant}"\n{noise}')
     return exogait.load_scenario(p)
 
 

@@ -28,6 +28,19 @@ def test_shipped_objectives_load():
     assert len(human.range_measures) == sum(t.type == "range" for t in human.terms)
 
 
+def test_human_push_is_human_with_two_pushes():
+    """The two shipped human objectives differ only in the push conditions (D63: the stance
+    knee band is in both), so a gait searched under one is judged under the other fairly."""
+    human, push = load_objective("human"), load_objective("human_push")
+    assert push.terms == human.terms and push.combine == human.combine
+    assert push.conditions[:len(human.conditions)] == human.conditions
+    assert [c.name for c in push.conditions[len(human.conditions):]] == [
+        "push_forward", "push_backward"]
+    band = next(t for t in human.terms if t.name == "stance_knee")
+    assert band.measure.quantity == Quantity.STANCE_KNEE_FLEXION
+    assert band.weight == next(t for t in human.terms if t.name == "hip").weight
+
+
 def test_paper_objective_file_equals_the_paper_formula(model, scenario):
     r = exogait.simulate(model, scenario, duration=2.0, record=False)
     ev = evaluate_summary(r.summary, r.objective_sums, scenario.slope, scenario.target_speed,

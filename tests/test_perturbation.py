@@ -12,10 +12,13 @@ from exogait.simulation import Simulation
 
 
 def scenario_file(tmp_path, body: str, slope: float = 0.0):
+    """A scenario file with the shipped flat-1.0 gait and its own reflex-law variant (read from
+    the shipped scenario, so that a newly shipped gait is run with the laws it was made with)."""
+    variant = exogait.load_scenario("flat-1.0").reflex_variant
     p = tmp_path / "push.toml"
     p.write_text(f'target_speed = 1.0\nparams = "flat-1.0"\nslope_percent = {slope}\n{body}'
                  f'\n[exoskeleton]\ncontroller = "transparent"\n'
-                 f'[controller]\ndelays = true\nvariant = "gh2010_plus_placement"\n')  # the gait's
+                 f'[controller]\ndelays = true\nvariant = "{variant}"\n')
     return exogait.load_scenario(p)
 
 
