@@ -55,8 +55,8 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: (docs/validation.md, 20 s runs); a gait that loses one fails here
 #: uphill the targets are for information (docs/validation.md); these held when shipped (the
 #: sixteenth session's uphill gait, searched with the stance knee band, D63, leans 8.9 deg and
-#: saturates a muscle 2.0 % of the cycle, which its predecessor did not, and plantarflexes
-#: 10.4 deg at toe-off, which its predecessor did not)
+#: saturates a muscle 2.0 % of the cycle, both within the targets in its predecessor, and
+#: plantarflexes 10.4 deg at toe-off, which its predecessor did not reach)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks"]
