@@ -8,7 +8,8 @@ does not move a hash.
 The hash covers the time series columns listed in ``tests/data/golden_columns.txt`` (the 153
 columns of the first version, in that order, as float64 bytes), so adding output columns does
 not change it, and the objective sums. Change the stored values only in a commit that explains
-why the trajectory changed (see docs/performance.md, "golden trajectory").
+why the trajectory changed (see docs/performance.md, "golden trajectory"). Last moved in the
+seventeenth session: the knee limit became OpenSim's CoordinateLimitForce exactly (D8).
 """
 
 from __future__ import annotations
@@ -27,22 +28,22 @@ COLUMNS = (Path(__file__).parent / "data" / "golden_columns.txt").read_text().sp
 
 GOLDEN = {
     "fast": {
-        "sha256": "7be34ea0cc0403e87095ad39f93a084688d4fec5ad17ae75f0b1b5e00b377097",
-        "sums": {"steps": 400, "vel_sq_sum": 8.720393874495754, "ankle_excess_sum_rad": 0.0,
-                 "grf_excess_sum_bw": 0.07357568185660167,
-                 "knee_limit_excess_sum_Nm": 80.09939905335382,
-                 "metabolic_energy_J": 794.211347338219,
-                 "x_com_start_m": -0.08925173069961846, "x_com_end_m": 2.0431099530850063},
-        "distance_m": 2.132361683784625,
+        "sha256": "50a0b8ca3f9dbc00165a29f2ba139c161c22b84528c805ebc7d1ddefc627a1c1",
+        "sums": {"steps": 400, "vel_sq_sum": 8.727742274819587, "ankle_excess_sum_rad": 0.0,
+                 "grf_excess_sum_bw": 0.081977770997386,
+                 "knee_limit_excess_sum_Nm": 80.10009280352517,
+                 "metabolic_energy_J": 796.5383365140677,
+                 "x_com_start_m": -0.08925173069961846, "x_com_end_m": 2.0454324526541026},
+        "distance_m": 2.134684183353721,
     },
     "paper": {
-        "sha256": "acc198fbed4824fa71beb60012156e391f5245d4338679a8b6dd6657a3242698",
-        "sums": {"steps": 400, "vel_sq_sum": 9.78495760147633, "ankle_excess_sum_rad": 0.0,
-                 "grf_excess_sum_bw": 0.35546086507403307,
-                 "knee_limit_excess_sum_Nm": 58.32195514188675,
-                 "metabolic_energy_J": 787.4392775362992,
-                 "x_com_start_m": -0.08925173069961846, "x_com_end_m": 1.9849849064248077},
-        "distance_m": 2.074236637124426,
+        "sha256": "6f2a056aaaa8ebeb6eae07d0b76aa855ae033af102465942c1acf21fbff4bceb",
+        "sums": {"steps": 400, "vel_sq_sum": 9.780807436015644, "ankle_excess_sum_rad": 0.0,
+                 "grf_excess_sum_bw": 0.3516990470946421,
+                 "knee_limit_excess_sum_Nm": 58.333735379040895,
+                 "metabolic_energy_J": 787.5446245852746,
+                 "x_com_start_m": -0.08925173069961846, "x_com_end_m": 1.9853213765385227},
+        "distance_m": 2.074573107238141,
     },
 }
 
@@ -57,14 +58,14 @@ def trajectory_hash(columns: list[str], data: np.ndarray) -> str:
 #: the flat-1.0 gait shipped from the seventh to the tenth session (gh2010_plus_placement),
 #: default (fast) mode: pinned in the tenth session from the code before the
 #: gh2010_load_balance variant and its load sensor, and unchanged by them
-PLACEMENT = {"sha256": "28a28545920e3fbf4ce166fb3c3629629b2d67a3ada015c44300406901cab308",
-             "distance_m": 2.1318812338031883, "metabolic_energy_J": 658.9239660565041}
+PLACEMENT = {"sha256": "1724c315affed2a50b4b7753fdfe2c5c4abf64581466a7dd5129b3d0c0f22902",
+             "distance_m": 2.1317369570837, "metabolic_energy_J": 658.8844495359018}
 PLACEMENT_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-placement.params"
 
 #: the flat-1.0 gait shipped from the eleventh to the fourteenth session
 #: (gh2010_load_balance), default mode: pinned when it was shipped
-LOAD_BALANCE = {"sha256": "c96b6b319ff71e1b981aed02165740c5ce4e77d6a1e16b747a6867a9412a800e",
-                "distance_m": 2.068718887995072, "metabolic_energy_J": 658.2061790927654}
+LOAD_BALANCE = {"sha256": "1cb094e58e84774ca148e262c28a08d4ba0b49338db1de1cd8e920721f0cc2a3",
+                "distance_m": 2.068779539503833, "metabolic_energy_J": 658.2324263390047}
 LOAD_BALANCE_PARAMS = Path(__file__).parent / "data" / "golden-flat-1.0-load.params"
 
 

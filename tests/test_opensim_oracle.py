@@ -486,41 +486,44 @@ def osim_knee_limits(exported_osim):
 
 
 def test_osim_knee_limits(osim_knee_limits, osim_free, exo):
-    """The exported CoordinateLimitForces against exogait's knee-limit torques (D8) over
-    knee angles from -130 to 10 deg with random speeds, |err| < 1e-9 N m + 1e-9 |tau_os|, and the
-    torque is zero on every other coordinate.
+    """The exported CoordinateLimitForces against exogait's knee-limit torques (D8): over knee
+    angles from -130 to 10 deg, and densely inside and around the two 0.01 deg transition
+    bands (where the smooth step blends the spring and the damper in), with random speeds,
+    |err| < 1e-9 N m + 1e-9 |tau_os|; the torque is zero on every other coordinate.
 
-    One known difference, asserted exactly: beyond the transition band OpenSim's spring is
-    -K (q - q_lim) (its smooth step multiplies the linear spring), exogait's is the C1
-    continuation of its quadratic blend, -K (q - q_lim - transition / 2): exogait's restoring
-    torque is K transition / 2 = 0.01 N m smaller (2 N m/deg x 0.01 deg / 2). Inside the 0.01 deg
-    band the blends differ (not sampled in practice)."""
+    Until the seventeenth session exogait blended the spring in quadratically (a C1 join), so
+    beyond the band its restoring torque was K transition / 2 = 0.01 N m smaller than
+    OpenSim's, and inside the band its blends differed; this test skipped the band. Gaits
+    that rest the stance knee on the -5 deg limit showed it in the OpenSim replay
+    (tests/test_opensim_trajectory.py, docs/performance.md)."""
     lim = exo.model.knee_limit
     rng = np.random.default_rng(8)
-    qs = osim_random_q(osim_free, rng, N_STATES, knee=(np.radians(-130.0), np.radians(10.0)))
-    qds = osim_random_qd(rng, N_STATES)
-    n_active = 0
+    n_band = 2 * N_STATES
+    qs = osim_random_q(osim_free, rng, N_STATES + n_band,
+                       knee=(np.radians(-130.0), np.radians(10.0)))
+    qds = osim_random_qd(rng, N_STATES + n_band)
+    # the last n_band states: both knees within 1.5 transition widths of a limit, on either
+    # side of it (the band itself, its edges and just beyond)
+    for side in range(2):
+        k = LEG[side][1]
+        edge = rng.choice(lim[:2], n_band)
+        qs[N_STATES:, k] = edge + rng.uniform(-1.5, 1.5, n_band) * lim[4]
+    n_active = n_band_hits = 0
     for q, qd in zip(qs, qds, strict=True):
         q_os = _osim_generalized_force(osim_knee_limits, osim_free, q, qd)
         W = exo.eval(q, qd)
         for side in range(2):
             k = LEG[side][1]
-            beyond_up = q[k] - lim[0]
-            beyond_lo = lim[1] - q[k]
-            offset = 0.0
-            if beyond_up > lim[4]:
-                offset = 0.5 * lim[2] * lim[4]
-            elif beyond_lo > lim[4]:
-                offset = -0.5 * lim[2] * lim[4]
-            elif beyond_up > 0.0 or beyond_lo > 0.0:
-                continue  # inside the 0.01 deg transition band: different blends
             tau_os = q_os[k]
-            assert abs(W.tau_limit[side] - (tau_os + offset)) < 1e-9 + 1e-9 * abs(tau_os), (
+            assert abs(W.tau_limit[side] - tau_os) < 1e-9 + 1e-9 * abs(tau_os), (
                 q[k], qd[k], W.tau_limit[side], tau_os)
             n_active += abs(tau_os) > 1.0
+            depth = max(q[k] - lim[0], lim[1] - q[k])
+            n_band_hits += 0.0 < depth < lim[4]
         others = [j for j in range(N_DOF) if j not in (4, 8)]
         assert np.abs(q_os[others]).max() < 1e-9 * max(1.0, np.abs(q_os).max())
     assert n_active > 20
+    assert n_band_hits > 100  # the band is sampled
 
 
 def test_osim_cable_path(osim_full, exo):

@@ -138,12 +138,24 @@ def make_work(model: Model) -> Work:
     )
 
 
+@njit(cache=True, inline="always")
+def _smooth_step(x):
+    """0 for x <= 0, 1 for x >= 1, the quintic 10 x^3 - 15 x^4 + 6 x^5 between (C2)."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    return x * x * x * (10.0 + x * (6.0 * x - 15.0))
+
+
 @njit(cache=True, nogil=True, _nrt=False)
 def _limit_torque(q, dq, lim):
-    """Passive joint-limit torque (decisions.md D8): C1 spring beyond the limits plus damping there.
+    """Passive joint-limit torque (decisions.md D8), the reference model's CoordinateLimitForce.
 
-    lim = [upper, lower, stiffness, damping, transition, enabled]; within ``transition`` of a
-    limit the spring force grows quadratically and the damping linearly from zero.
+    lim = [upper, lower, stiffness, damping, transition, enabled]. Beyond a limit a linear
+    spring and a damper, both multiplied by a smooth step that rises from 0 at the limit to 1
+    at ``transition`` past it: -(K (q - q_up) + c q') S((q - q_up) / transition) above the upper
+    limit, (K (q_low - q) - c q') S((q_low - q) / transition) below the lower one.
     """
     if lim[5] == 0.0:
         return 0.0
@@ -153,16 +165,10 @@ def _limit_torque(q, dq, lim):
     tau = 0.0
     e = q - lim[0]
     if e > 0.0:
-        if e < tr:
-            tau -= k * e * e / (2.0 * tr) + c * dq * (e / tr)
-        else:
-            tau -= k * (e - 0.5 * tr) + c * dq
+        tau -= (k * e + c * dq) * _smooth_step(e / tr)
     e = lim[1] - q
     if e > 0.0:
-        if e < tr:
-            tau += k * e * e / (2.0 * tr) - c * dq * (e / tr)
-        else:
-            tau += k * (e - 0.5 * tr) - c * dq
+        tau += (k * e - c * dq) * _smooth_step(e / tr)
     return tau
 
 
