@@ -71,6 +71,7 @@ class OsimRhs:
             mus.setFiberLength(st, float(y[ILM + k]))
         om.realizeVelocity(st)
         ctl = om.getControls(st)
+        # every actuator of the export is scalar, so its set index is its control index
         for i in range(ctl.size()):
             ctl.set(i, 0.0)  # cables and devices off, as in the shipped scenarios
         for k, n in enumerate(self.names):
@@ -98,9 +99,12 @@ def main(argv: list[str] | None = None) -> int:
                      substeps=100)
     m, d = sim.model, sim.data
     P, W = m.phys, d.work
+    if m.slope != 0.0:  # the export's platform is level
+        print(f"{args.scenario}: a sloped scenario; the exported model is level", file=sys.stderr)
+        return 2
     h = m.dt_control / m.n_substeps
     with tempfile.TemporaryDirectory() as tmp:
-        rhs = OsimRhs(export_model(None, Path(tmp) / "m.osim"), model)
+        rhs = OsimRhs(export_model(model, Path(tmp) / "m.osim"), model)
     dy = np.zeros(NY)
     scratch = [np.zeros(NY) for _ in range(5)]
     worst = np.zeros(3)
@@ -110,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
         sim.step(1)  # the controller's excitations for this step, and the state after it
         exc = d.excitation.copy()
         controls = d.controls.copy()
+        if np.any(controls != 0.0):  # OpenSim gets no cable or actuator commands here
+            print(f"{args.scenario}: a device command at step {k}; compare a transparent "
+                  "exoskeleton only", file=sys.stderr)
+            return 2
         for sub in range(m.n_substeps):
             if sub % args.every == 0:
                 derivative(P, W, y, exc, controls, m.slope, True, dy)

@@ -68,8 +68,9 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
-    # the flat-1.0 gait of the sixteenth session (chosen under the objective with the stance
-    # knee band, D63) meets the stance knee again (24.2 deg); its second GRF peak is 0.991 BW
+    # the flat-1.0 gait of the seventeenth session (chosen under the objective with the stance
+    # knee band, D63, and the knee limit of D8) meets the stance knee (22.4 deg); its second
+    # GRF peak is 0.99 BW, and its lowest GRF before the first peak 0.51 BW (target >= 0.5)
     "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg"],
     # flat-1.1 of the sixteenth session (D63) meets the stance knee (23.2 deg) and loses the
     # second GRF peak (0.989 BW) its predecessor met; its cadence, 96.9 steps/min, is near the
@@ -79,8 +80,10 @@ MET = {
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
-#: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.049 * 1.02, "flat-1.1": 4.472 * 1.02,
+#: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
+#: the knee limit of the seventeenth session (D8) moved the others: flat-0.9 +0.5 % (4.043),
+#: flat-1.1 +0.03 %, uphill-1.0 +0.03 %
+COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.098 * 1.02, "flat-1.1": 4.472 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

@@ -17,7 +17,7 @@ from the eleventh to the fourteenth session; also a fixed input). Until the seve
 exogait's knee limit blended its spring in quadratically, 0.01 N m short of OpenSim's
 CoordinateLimitForce beyond the 0.01 deg band, and the replays of such gaits differed by up to
 0.011 deg (this one 0.0064); with the reference model's smooth step (D8) it agrees to 0.0025
-deg, and the shipped flat gaits to 0.0018-0.0022 (docs/performance.md).
+deg, and the shipped flat gaits to 0.0017-0.0022 (docs/performance.md).
 """
 
 from __future__ import annotations

@@ -287,3 +287,37 @@ def test_exo_segment_is_free_pendulum(model):
             px, _ = body_point(s, c[0], c[1], sk.theta, sk.origin)
             assert np.isclose(h[exo], m * model.gravity * (px - sk.origin[s, 0]), rtol=1e-12,
                               atol=1e-12)
+
+
+# OpenSim 4.6 CoordinateLimitForce of the reference model (2 N m/deg, 0.2 N m s/deg, limits
+# -5 and -120 deg, transition 0.01 deg), probed with calcLimitForce: (angle deg, spring N m at
+# rest, damping torque per rad/s). Without opensim installed these pin exogait's knee limit
+# (D8); tests/test_opensim_oracle.py compares with OpenSim itself where it is installed.
+OPENSIM_KNEE_LIMIT = (
+    (-5.02, 0.0, 0.0),
+    (-4.999, -1.712e-05, -0.09809037452633051),
+    (-4.998, -0.00023168, -0.6637143098791257),
+    (-4.995, -0.005, -5.729577951307379),
+    (-4.992, -0.01507328, -10.795441592736639),
+    (-4.98, -0.04, -11.459155902616464),
+    (-4.0, -2.0, -11.459155902616464),
+    (-119.99, 0.0, 0.0),
+    (-120.001, 1.712e-05, -0.09809037452923945),
+    (-120.005, 0.005, -5.729577951308232),
+    (-120.009, 0.01784592, -11.361065528094318),
+    (-121.0, 2.0, -11.459155902616464),
+)
+
+
+@pytest.mark.parametrize(("angle_deg", "spring", "damping"), OPENSIM_KNEE_LIMIT)
+def test_knee_limit_is_opensims_coordinate_limit_force(angle_deg, spring, damping):
+    from exogait.dynamics.system import _limit_torque
+
+    lim = load_model().knee_limit
+    q = np.radians(angle_deg)
+    at_rest = _limit_torque(q, 0.0, lim)
+    assert at_rest == pytest.approx(spring, rel=1e-9, abs=1e-12)
+    assert _limit_torque(q, 1.0, lim) - at_rest == pytest.approx(damping, rel=1e-9, abs=1e-12)
+    off = lim.copy()
+    off[5] = 0.0  # [joint_limits] enabled = false
+    assert _limit_torque(q, 1.0, off) == 0.0
