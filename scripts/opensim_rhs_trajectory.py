@@ -26,8 +26,8 @@ import numpy as np
 
 from exogait.dynamics.system import IA, ILM, IV, NY, derivative, rk4_step
 from exogait.interop.opensim_model import COORDINATE_NAMES, export_model, import_opensim
-from exogait.interop.opensim_replay import _state_index
-from exogait.model.loader import MUSCLES, N_DOF, SIDES, load_model
+from exogait.interop.opensim_replay import StateMap, muscle_names
+from exogait.model.loader import N_DOF, load_model
 from exogait.scenario import load_scenario
 from exogait.simulation import Simulation
 
@@ -46,29 +46,15 @@ class OsimRhs:
         self.a_min = model.a_min
         self.om = self.osim.Model(str(path))
         self.state = self.om.initSystem()
-        cs = self.om.getCoordinateSet()
-        coords = [cs.get(COORDINATE_NAMES[j]) for j in range(N_DOF)]
-        self.qi = [_state_index(self.osim, self.om, self.state, c, "q") for c in coords]
-        self.ui = [_state_index(self.osim, self.om, self.state, c, "u") for c in coords]
-        self.names = [f"{model.reference_names[k]}_{s}" for s in SIDES
-                      for k in range(len(MUSCLES))]
-        self.muscles = [self.osim.Millard2012EquilibriumMuscle.safeDownCast(
-            self.om.getMuscles().get(n)) for n in self.names]
+        self.map = StateMap(self.osim, self.om, self.state, model)
+        self.names = muscle_names(model)
         acts = self.om.getActuators()
         self.act_index = {acts.get(i).getName(): i for i in range(acts.getSize())}
 
     def __call__(self, y: np.ndarray, exc: np.ndarray):
         """(u', fibre velocities, activation rates) in exogait's order."""
         st, om = self.state, self.om
-        qv = np.zeros(st.getNQ())
-        uv = np.zeros(st.getNU())
-        qv[self.qi] = y[:N_DOF]
-        uv[self.ui] = y[IV:IV + N_DOF]
-        st.setQ(self.osim.Vector(qv.tolist()))
-        st.setU(self.osim.Vector(uv.tolist()))
-        for k, mus in enumerate(self.muscles):
-            mus.setActivation(st, float(y[IA + k]))
-            mus.setFiberLength(st, float(y[ILM + k]))
+        self.map.write(st, y)
         om.realizeVelocity(st)
         ctl = om.getControls(st)
         # every actuator of the export is scalar, so its set index is its control index
@@ -78,10 +64,10 @@ class OsimRhs:
             ctl.set(self.act_index[n], float(max(exc[k], self.a_min)))  # exogait's floor
         om.setControls(st, ctl)
         om.realizeAcceleration(st)
-        ud = st.getUDot().to_numpy()[self.ui]
-        vm = np.array([m.getFiberVelocity(st) for m in self.muscles])
+        ud = st.getUDot().to_numpy()[self.map.ui]
+        vm = np.array([m.getFiberVelocity(st) for m in self.map.muscles])
         ad = np.array([m.getStateVariableDerivativeValue(st, "activation")
-                       for m in self.muscles])
+                       for m in self.map.muscles])
         return ud, vm, ad
 
 

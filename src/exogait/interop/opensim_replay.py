@@ -63,6 +63,43 @@ def _state_index(osim: Any, model: Any, state: Any, coord: Any, kind: str) -> in
     return int(nz[0])
 
 
+def muscle_names(model: Model) -> list[str]:
+    """The OpenSim muscle names of the exported model, in exogait's muscle order."""
+    return [f"{model.reference_names[k]}_{s}" for s in SIDES for k in range(len(MUSCLES))]
+
+
+class StateMap:
+    """Where exogait's state vector lives in an exported model's OpenSim state.
+
+    ``qi``/``ui``: OpenSim's Q and U indices of exogait's coordinates; ``muscles``: the
+    Millard muscles in exogait's order. :meth:`write` sets an OpenSim state from exogait's
+    state vector (coordinates, speeds, fibre lengths, activations).
+    """
+
+    def __init__(self, osim: Any, om: Any, state: Any, model: Model):
+        self.osim = osim
+        cs = om.getCoordinateSet()
+        coords = [cs.get(COORDINATE_NAMES[j]) for j in range(len(COORDINATE_NAMES))]
+        self.n_dof = len(coords)
+        self.qi = [_state_index(osim, om, state, c, "q") for c in coords]
+        self.ui = [_state_index(osim, om, state, c, "u") for c in coords]
+        self.muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(om.getMuscles().get(n))
+                        for n in muscle_names(model)]
+
+    def write(self, state: Any, y: np.ndarray) -> None:
+        """Set ``state``'s Q, U, fibre lengths and activations from exogait's ``y``."""
+        n = self.n_dof
+        qv = np.zeros(state.getNQ())
+        uv = np.zeros(state.getNU())
+        qv[self.qi] = y[:n]
+        uv[self.ui] = y[IV:IV + n]
+        state.setQ(self.osim.Vector(qv.tolist()))
+        state.setU(self.osim.Vector(uv.tolist()))
+        for m, mus in enumerate(self.muscles):
+            mus.setActivation(state, float(y[IA + m]))
+            mus.setFiberLength(state, float(y[ILM + m]))
+
+
 def replay(osim_path: str | Path, model: Model, y0: np.ndarray, excitations: np.ndarray,
            dt_control: float, cable_forces: np.ndarray | None = None, *,
            integrator: str = "RungeKuttaMerson", accuracy: float = 1e-8,
@@ -99,7 +136,7 @@ def replay(osim_path: str | Path, model: Model, y0: np.ndarray, excitations: np.
     osim = import_opensim()
     om = osim.Model(str(osim_path))
     n_steps, n_mus = excitations.shape
-    names = [f"{model.reference_names[k]}_{s}" for s in SIDES for k in range(len(MUSCLES))]
+    names = muscle_names(model)
     u = np.maximum(excitations, model.a_min) if floor_excitations else excitations
     times = np.arange(n_steps) * dt_control
     ctrl = osim.PrescribedController()
@@ -122,22 +159,9 @@ def replay(osim_path: str | Path, model: Model, y0: np.ndarray, excitations: np.
             ctrl.prescribeControlForActuator(name, f)
     om.addController(ctrl)
     state = om.initSystem()
-    cs = om.getCoordinateSet()
-    coords = [cs.get(COORDINATE_NAMES[j]) for j in range(len(COORDINATE_NAMES))]
-    qi = [_state_index(osim, om, state, c, "q") for c in coords]
-    ui = [_state_index(osim, om, state, c, "u") for c in coords]
-    n_dof = len(coords)
-    qv = np.zeros(state.getNQ())
-    uv = np.zeros(state.getNU())
-    qv[qi] = y0[:n_dof]
-    uv[ui] = y0[IV:IV + n_dof]
-    state.setQ(osim.Vector(qv.tolist()))
-    state.setU(osim.Vector(uv.tolist()))
-    muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(om.getMuscles().get(n))
-               for n in names]
-    for m, mus in enumerate(muscles):
-        mus.setActivation(state, float(y0[IA + m]))
-        mus.setFiberLength(state, float(y0[ILM + m]))
+    smap = StateMap(osim, om, state, model)
+    smap.write(state, y0)
+    qi, ui, muscles, n_dof = smap.qi, smap.ui, smap.muscles, smap.n_dof
     manager = osim.Manager(om)
     manager.setIntegratorMethod(getattr(osim.Manager, f"IntegratorMethod_{integrator}"))
     manager.setIntegratorAccuracy(accuracy)
