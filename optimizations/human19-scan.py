@@ -5,18 +5,21 @@ parameter multiplied by the factor is
 
 * simulated 20 s in the record's scenario: cadence (steps/min), ankle plantarflexion at toe-off
   (deg), second vertical GRF peak (BW), CoT (J/(kg m), summary.json's), or when it falls;
-* scored under ``human_push`` as step 2 of ``exogait optimize`` scores it: J2, each condition's
-  J2; and under its nominal condition alone, with the terms before their weights, as
-  ``evaluate_job`` reports them;
+* scored under ``human_push`` as step 2 of ``exogait optimize`` scores it, with the record's
+  ``--weight`` changes: J2, each condition's J2; and under its nominal condition alone, with
+  the terms before their weights, as ``evaluate_job`` reports them;
 * walked on the record's slope plus each of ``SLOPES_PERCENT``: the time of the fall, or 20 s.
 
 The nineteenth session's evidence (optimizations/README.md, "What the +3 % slope condition
 costs"): ``python optimizations/human19-scan.py optimizations/human17-flat-1.0-s138 K_L_TA 0.85
 0.7 K_L1_ILI 0.8 l0_ILI 1.3``.
 
+The record's own set comes first. A parameter that is zero in the set does not change.
+
 Usage: python optimizations/human19-scan.py FOLDER NAME FACTOR [FACTOR ...] [NAME FACTOR ...]
 """
 
+import json
 import math
 import sys
 import tempfile
@@ -33,18 +36,30 @@ SLOPES_PERCENT = (1.5, 2.0, 3.0)
 DURATION_S = 20.0
 
 
+USAGE = __doc__.strip().splitlines()[-1]
+
+
 def changes(args: list[str]) -> list[tuple[str, float]]:
     """``NAME F F NAME F`` -> ``[(NAME, F), (NAME, F), (NAME, F)]``."""
-    out, name = [], None
+    out, name, n_factors = [], None, 0
     for a in args:
         try:
-            out.append((name, float(a)))
+            f = float(a)
         except ValueError:
             if a not in rf.PARAM_NAMES:
                 sys.exit(f"human19-scan.py: {a!r} is neither a factor nor a reflex parameter")
-            name = a
-    if not out or out[0][0] is None:
-        sys.exit(__doc__.strip().splitlines()[-1])
+            if name is not None and n_factors == 0:
+                sys.exit(f"human19-scan.py: {name} has no factor\n{USAGE}")
+            name, n_factors = a, 0
+            continue
+        if name is None:
+            sys.exit(USAGE)
+        out.append((name, f))
+        n_factors += 1
+    if name is not None and n_factors == 0:
+        sys.exit(f"human19-scan.py: {name} has no factor\n{USAGE}")
+    if not out:
+        sys.exit(USAGE)
     return out
 
 
@@ -58,7 +73,10 @@ def nominal_only(folder: Path) -> Path:
 
 
 def main() -> None:
+    if len(sys.argv) < 4:
+        sys.exit(USAGE)
     folder = Path(sys.argv[1])
+    todo = changes(sys.argv[2:])
     model = exogait.load_model()
     bw = model.total_mass * model.gravity
     name, over, _ = record_scenario(folder)
@@ -66,11 +84,13 @@ def main() -> None:
     base, _ = exogait.load_params(str(folder / "best.params"), scen)
     variant = over.get("controller.variant")
     rest = {k: v for k, v in over.items() if k != "controller.variant"}
-    _, j2 = scorer(name, "human_push", variant, str(folder / "best.params"), overrides=rest)
-    tmp = tempfile.TemporaryDirectory()
-    _, j2_nominal = scorer(name, str(nominal_only(Path(tmp.name))), variant,
-                           str(folder / "best.params"), overrides=rest)
-    for pname, f in [(rf.PARAM_NAMES[0], 1.0), *changes(sys.argv[2:])]:
+    weights = json.loads((folder / "config.json").read_text())["config"].get("weights")
+    _, j2 = scorer(name, "human_push", variant, str(folder / "best.params"), weights=weights,
+                   overrides=rest)
+    with tempfile.TemporaryDirectory() as tmp:
+        _, j2_nominal = scorer(name, str(nominal_only(Path(tmp))), variant,
+                               str(folder / "best.params"), weights=weights, overrides=rest)
+    for k, (pname, f) in enumerate([(rf.PARAM_NAMES[0], 1.0), *todo]):
         w = base.copy()
         w[rf.PARAM_NAMES.index(pname)] *= f
         r = exogait.simulate(model, scen, w, duration=DURATION_S)
@@ -91,7 +111,7 @@ def main() -> None:
             sl = exogait.load_scenario(name, {**over, "slope_percent": pct})
             rs = exogait.simulate(model, sl, w, duration=DURATION_S)
             slopes.append(f"+{dp:g} %: {rs.summary['simulated_time_s']:.1f} s")
-        label = "the record's set" if f == 1.0 else f"{pname} x{f:g}"
+        label = "the record's set" if k == 0 else f"{pname} x{f:g}"
         terms = ", ".join(f"{k[2:]} {v:.4f}" for k, v in nominal.items()
                           if k.startswith("J_") and abs(v) >= 1e-4)
         print(f"{label}: {walk}\n  J2 {score['J2']:.3f} ({conditions_text(score)})\n  terms "
