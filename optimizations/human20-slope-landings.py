@@ -2,12 +2,15 @@
 
 For a record's best set, and for that set with one reflex parameter multiplied by a factor
 (as ``human19-scan.py`` changes it), the record's scenario is simulated 20 s on its own slope
-plus ``SLOPE_PERCENT`` and on its own slope. For every landing (a leg whose foot becomes
-loaded, above the stance threshold, after swing) it prints the time, the leg, the swing phase
-the leg was in (early swing: its foot was not yet ahead of the hip; landing: ahead of it), and
-the knee and hip flexion at that instant, then the time of the fall, if any.
+plus ``SLOPE_PERCENT`` and on its own slope. For each run it prints how the run ended (the
+time of the fall, or that it walked), then every landing of the first ``SHOWN_S`` seconds (a
+leg the phase machine moves from swing into early stance: a load above the stance threshold
+in landing, or in early swing with the foot ahead of the other foot): the time, the leg, the
+swing phase it left (early swing: its foot was not yet ahead of the hip; landing: ahead of
+it), and the knee and hip flexion at that instant; later landings are summarised.
 
-The twentieth session's evidence (optimizations/README.md, "How the gaits fall on +3 %"):
+The twentieth session's evidence (optimizations/README.md, "How the cheaper gaits fall on +3
+%"):
 ``python optimizations/human20-slope-landings.py optimizations/human17-flat-1.0-s138 K_L1_ILI
 0.8 l0_ILI 1.3 K_L_TA 0.7``.
 
