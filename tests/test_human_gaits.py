@@ -56,11 +56,13 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: uphill the targets are for information (docs/validation.md); these held when shipped (the
 #: sixteenth session's uphill gait, searched with the stance knee band, D63, leans 8.9 deg and
 #: saturates a muscle 2.0 % of the cycle, both within the targets in its predecessor, and
-#: plantarflexes 10.4 deg at toe-off, which its predecessor did not reach)
+#: plantarflexes 10.4 deg at toe-off, which its predecessor did not reach; the twentieth
+#: session's, human20-uphill-1.0-push-sig015-s165, keeps the same five, plantarflexes 11.0 deg
+#: and saturates GAS 3.5 % of the cycle)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks"]
-UPHILL_COT = 8.283
+UPHILL_COT = 8.345
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
@@ -82,7 +84,7 @@ MET = {
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
 #: the knee limit of the seventeenth session (D8) moved the others: flat-0.9 +0.5 % (4.043),
-#: flat-1.1 +0.03 %, uphill-1.0 +0.03 %
+#: flat-1.1 +0.03 % (uphill-1.0: the twentieth session's gait, shipped under that limit)
 COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.098 * 1.02, "flat-1.1": 4.472 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
