@@ -58,7 +58,7 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: saturates a muscle 2.0 % of the cycle, both within the targets in its predecessor, and
 #: plantarflexes 10.4 deg at toe-off, which its predecessor did not reach; the twentieth
 #: session's, human20-uphill-1.0-push-sig015-s165, keeps the same five, plantarflexes 11.0 deg
-#: and saturates GAS 3.5 % of the cycle)
+#: and has a muscle, GAS by its mean peak activation of 0.995, saturated 3.5 % of the cycle)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks"]
