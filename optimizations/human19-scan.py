@@ -25,7 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from screening import conditions_text, record_scenario, scorer
+from screening import conditions_text, parameter_changes, record_scenario, scorer
 
 import exogait
 from exogait.analysis.human import gait_measures
@@ -37,30 +37,6 @@ DURATION_S = 20.0
 
 
 USAGE = __doc__.strip().splitlines()[-1]
-
-
-def changes(args: list[str]) -> list[tuple[str, float]]:
-    """``NAME F F NAME F`` -> ``[(NAME, F), (NAME, F), (NAME, F)]``."""
-    out, name, n_factors = [], None, 0
-    for a in args:
-        try:
-            f = float(a)
-        except ValueError:
-            if a not in rf.PARAM_NAMES:
-                sys.exit(f"human19-scan.py: {a!r} is neither a factor nor a reflex parameter")
-            if name is not None and n_factors == 0:
-                sys.exit(f"human19-scan.py: {name} has no factor\n{USAGE}")
-            name, n_factors = a, 0
-            continue
-        if name is None:
-            sys.exit(USAGE)
-        out.append((name, f))
-        n_factors += 1
-    if name is not None and n_factors == 0:
-        sys.exit(f"human19-scan.py: {name} has no factor\n{USAGE}")
-    if not out:
-        sys.exit(USAGE)
-    return out
 
 
 def nominal_only(folder: Path) -> Path:
@@ -76,7 +52,9 @@ def main() -> None:
     if len(sys.argv) < 4:
         sys.exit(USAGE)
     folder = Path(sys.argv[1])
-    todo = changes(sys.argv[2:])
+    todo = parameter_changes(sys.argv[2:], "human19-scan.py", USAGE)
+    if not todo:
+        sys.exit(USAGE)
     model = exogait.load_model()
     bw = model.total_mass * model.gravity
     name, over, _ = record_scenario(folder)

@@ -1,20 +1,21 @@
 """How a gait meets rising ground: each landing of the swing foot on a slope, and the fall.
 
-For a record's best set, and for that set with one reflex parameter multiplied by a factor
-(as ``human19-scan.py`` changes it), the record's scenario is simulated 20 s on its own slope
-plus ``SLOPE_PERCENT`` and on its own slope. For each run it prints how the run ended (the
-time of the fall, or that it walked), then every landing of the first ``SHOWN_S`` seconds (a
-leg the phase machine moves from swing into early stance: a load above the stance threshold
-in landing, or in early swing with the foot ahead of the other foot): the time, the leg, the
-swing phase it left (early swing: its foot was not yet ahead of the hip; landing: ahead of
-it), and the knee and hip flexion at that instant; later landings are summarised.
+For a record's best set, and for that set with one reflex parameter multiplied by a factor (as
+``human19-scan.py`` changes it, with the same arguments), the record's scenario is simulated 20
+s on its own slope plus ``SLOPE_PERCENT`` and on its own slope. For each run it prints how the
+run ended (the time of the fall, or that it walked), then every landing of the first
+``SHOWN_S`` seconds (a leg the phase machine moves from swing into early stance: a load above
+the stance threshold in landing, or in early swing with the foot ahead of the other foot): the
+time, the leg, the swing phase it left (early swing: its foot was not yet ahead of the hip;
+landing: ahead of it), and the knee and hip flexion at that instant; later landings are
+summarised.
 
 The twentieth session's evidence (optimizations/README.md, "How the cheaper gaits fall on +3
 %"):
 ``python optimizations/human20-slope-landings.py optimizations/human17-flat-1.0-s138 K_L1_ILI
 0.8 l0_ILI 1.3 K_L_TA 0.7``.
 
-Usage: python optimizations/human20-slope-landings.py FOLDER [NAME FACTOR ...]
+Usage: python optimizations/human20-slope-landings.py FOLDER [NAME FACTOR [FACTOR ...] ...]
 """
 
 import math
@@ -22,7 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from screening import record_scenario
+from screening import parameter_changes, record_scenario
 
 import exogait
 from exogait.control import reflex as rf
@@ -69,25 +70,17 @@ def describe(model, scenario, w) -> str:
 
 
 def main() -> None:
-    args = sys.argv[1:]
-    if not args or len(args) % 2 == 0:
+    if len(sys.argv) < 2:
         sys.exit(USAGE)
-    folder = Path(args[0])
-    todo = [(1.0, None)]
-    for name, factor in zip(args[1::2], args[2::2], strict=True):
-        if name not in rf.PARAM_NAMES:
-            sys.exit(f"human20-slope-landings.py: {name!r} is not a reflex parameter\n{USAGE}")
-        try:
-            todo.append((float(factor), name))
-        except ValueError:
-            sys.exit(f"human20-slope-landings.py: {factor!r} is not a factor\n{USAGE}")
+    folder = Path(sys.argv[1])
+    todo = [(None, 1.0), *parameter_changes(sys.argv[2:], "human20-slope-landings.py", USAGE)]
     model = exogait.load_model()
     name, over, _ = record_scenario(folder)
     scen = exogait.load_scenario(name, over)
     base, _ = exogait.load_params(str(folder / "best.params"), scen)
     own = 100.0 * math.tan(scen.slope)
     up = exogait.load_scenario(name, {**over, "slope_percent": own + SLOPE_PERCENT})
-    for factor, pname in todo:
+    for pname, factor in todo:
         w = base.copy()
         label = "the record's set"
         if pname is not None:

@@ -1,10 +1,12 @@
 """Helpers of the scripts in this folder (run them from the repository root: ``python
 optimizations/NAME.py``, which puts this folder on the path): scoring a draw of some reflex
-parameters the way step 2 of ``exogait optimize`` would (``human5-screen.py``,
+parameters the way step 2 of ``exogait optimize`` would, one-parameter changes given as
+arguments (``human19-scan.py``, ``human20-slope-landings.py``) (``human5-screen.py``,
 ``human6-screen.py``), the scenario a record ran (``cadence_cost.py``) and its best gait
 simulated again (``record_card.py``)."""
 
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,6 +49,30 @@ def scorer(scenario: str, objective: str, variant: str, params: str | None = Non
         return evaluate_job(job)
 
     return w0, j2
+
+
+def parameter_changes(args: list[str], script: str, usage: str) -> list[tuple[str, float]]:
+    """``NAME F F NAME F`` -> ``[(NAME, F), (NAME, F), (NAME, F)]``: one-parameter changes of a
+    reflex set (each factor multiplies that parameter), as a script's arguments; a bad argument
+    exits with a one-line message naming ``script`` (``usage`` when none is given)."""
+    out, name, n_factors = [], None, 0
+    for a in args:
+        try:
+            f = float(a)
+        except ValueError:
+            if a not in rf.PARAM_NAMES:
+                sys.exit(f"{script}: {a!r} is neither a factor nor a reflex parameter")
+            if name is not None and n_factors == 0:
+                sys.exit(f"{script}: {name} has no factor\n{usage}")
+            name, n_factors = a, 0
+            continue
+        if name is None:
+            sys.exit(usage)
+        out.append((name, f))
+        n_factors += 1
+    if name is not None and n_factors == 0:
+        sys.exit(f"{script}: {name} has no factor\n{usage}")
+    return out
 
 
 def conditions_text(result: dict) -> str:
