@@ -51,6 +51,7 @@ from exogait.analysis.human import (
     push_timing_tolerance,
     robustness,
     target_band,
+    target_value_text,
     timing_text,
     verdict_word,
     verdicts,
@@ -256,7 +257,7 @@ def main() -> None:
         cells = []
         for n in rows:
             v, ok = ver[n].get(k, (math.nan, False))
-            cells.append(f"{v:.2f} {verdict_mark(ok, flat[n])}")
+            cells.append(f"{target_value_text(k, v)} {verdict_mark(ok, flat[n])}")
         L.append(f"| {TARGET_LABELS[k]} | {target_band(k)} | " + " | ".join(cells) + " |")
     for k, label in (("ankle_push_off_power_W_per_kg", "ankle push-off power (W/kg), adults "
                       "~2-3.5 (Bovi et al. 2011's mean curve: 3.27)"),

@@ -25,6 +25,7 @@ from exogait.analysis.human import (
     normative_angles,
     normative_emg_windows,
     normative_kinetics,
+    target_value_text,
     verdict_word,
     verdicts,
 )
@@ -240,6 +241,19 @@ def test_curve_verdicts_judge_the_angles_by_the_rms_target():
 def test_verdict_words_off_level_ground_are_in_parentheses():
     assert verdict_word(True, True) == "ok" and verdict_word(False, True) == "miss"
     assert verdict_word(False, False, "agrees", "differs") == "(differs)"
+
+
+def test_a_value_just_outside_its_band_is_not_shown_on_its_edge():
+    # 0.996 BW misses the >= 1 target; "1.00" would read as met
+    assert target_value_text("grf_second_peak_bw", 0.996) == "0.996"
+    assert target_value_text("grf_second_peak_bw", 1.0) == "1.00"
+    assert target_value_text("grf_second_peak_bw", 0.987) == "0.99"
+    assert target_value_text("stance_knee_peak_deg", 25.004) == "25.004"
+    assert target_value_text("grf_trough_below_both_peaks", 0.7351) == "0.74"
+    assert target_value_text("grf_second_peak_bw", 0.9996) == "0.9996"
+    # inside the band, or not a number: two decimals
+    assert target_value_text("grf_second_peak_bw", 1.004) == "1.00"
+    assert target_value_text("grf_second_peak_bw", math.nan) == "nan"
 
 
 def test_the_adult_kinetics_have_their_published_landmarks():

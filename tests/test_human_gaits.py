@@ -58,11 +58,14 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: saturates a muscle 2.0 % of the cycle, both within the targets in its predecessor, and
 #: plantarflexes 10.4 deg at toe-off, which its predecessor did not reach; the twentieth
 #: session's, human20-uphill-1.0-push-sig015-s165, keeps the same five, plantarflexes 11.0 deg
-#: and has a muscle, GAS by its mean peak activation of 0.995, saturated 3.5 % of the cycle)
+#: and has a muscle, GAS by its mean peak activation of 0.995, saturated 3.5 % of the cycle; the
+#: twenty-first session's, human21-uphill-1.0-from-s172-s174, keeps the same five, plantarflexes
+#: 14.6 deg, has a muscle saturated 6.0 % of the cycle and steps at 114.6 steps/min, inside the
+#: band's edge: runs are deterministic, so a loss here is a changed gait or step)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
-              "grf_trough_below_both_peaks"]
-UPHILL_COT = 8.345
+              "grf_trough_below_both_peaks", "cadence_steps_per_min"]
+UPHILL_COT = 8.494
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
@@ -70,22 +73,24 @@ FLAT_MET = [
 ]
 MET = {
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
-    # the flat-1.0 gait of the seventeenth session (chosen under the objective with the stance
-    # knee band, D63, and the knee limit of D8) meets the stance knee (22.4 deg); its second
-    # GRF peak is 0.99 BW, and its lowest GRF before the first peak 0.51 BW (target >= 0.5)
+    # the flat-1.0 gait of the twenty-first session (human20-flat-1.0-sig015-s164, chosen under
+    # the objective with the stance knee band, D63, and the knee limit of D8) meets the stance
+    # knee (23.2 deg); its second GRF peak is 0.996 BW, just short of the target
     "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg"],
-    # flat-1.1 of the sixteenth session (D63) meets the stance knee (23.2 deg) and loses the
-    # second GRF peak (0.989 BW) its predecessor met; its cadence, 96.9 steps/min, is near the
-    # band's edge: runs are deterministic and its variant's step is pinned by
-    # tests/test_golden.py, so a loss here is a changed gait or step
+    # flat-1.1 of the twenty-first session (human21-flat-1.1-push2-sig015-s173, searched under
+    # the objective with the stance knee band, D63) meets the stance knee (23.5 deg) and misses
+    # the second GRF peak (0.99 BW); its cadence, 97.2 steps/min, and its lowest GRF before the
+    # first peak, 0.51 BW (>= 0.5), are near their bands' edges: runs are deterministic and
+    # its variant's step is pinned by tests/test_golden.py, so a loss here is a changed gait
+    # or step
     "flat-1.1": [*FLAT_MET, "stance_knee_peak_deg", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
-#: the knee limit of the seventeenth session (D8) moved the others: flat-0.9 +0.5 % (4.043),
-#: flat-1.1 +0.03 % (uphill-1.0: the twentieth session's gait, shipped under that limit)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.098 * 1.02, "flat-1.1": 4.472 * 1.02,
+#: the knee limit of the seventeenth session (D8) moved flat-0.9's by +0.5 % (4.043; the
+#: others: the twenty-first session's gaits, shipped under that limit)
+COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 

@@ -17,7 +17,12 @@ import pytest
 
 from exogait.errors import ExogaitError
 from exogait.study.metrics import MAIN_COLUMNS
-from exogait.study.plots import pareto_front, plot_study
+from exogait.study.plots import (
+    MAX_COMBINATIONS,
+    pareto_front,
+    plot_study,
+    reduction_figure,
+)
 from exogait.study.run import run_study
 from exogait.study.spec import list_studies, load_study
 
@@ -220,6 +225,30 @@ measure_from = 0.3
                          timeout=120)
     assert rep.returncode == 0, rep.stderr
     assert "<title>exogait report: study g2" in (d / "report.html").read_text()
+
+
+def test_reduction_figure_of_scattered_conditions_draws_one_series_per_human():
+    # an HIL search gives every point its own combination of the other keys: a line per
+    # combination would be a legend of 48 one-point lines; one marker per point instead
+    keys = ["exoskeleton.peak_torque", "exoskeleton.peak_time"]
+    n = MAX_COMBINATIONS + 5
+    rs = [{"point": k, "human": h, "fell": False, "metabolic_change_percent": -k / 10,
+           keys[0]: 0.5 * k, keys[1]: 10.0 + k} for k in range(n) for h in ("fixed", "adapted")]
+
+    def series(ax):
+        return {ln.get_label(): len(ln.get_xdata()) for ln in ax.get_lines()
+                if not ln.get_label().startswith("_")}
+
+    ax = reduction_figure(rs, keys, keys[0]).axes[0]
+    assert series(ax) == {"fixed": n, "adapted": n}
+    # conditions an HIL protocol scored as falls for leaving the speed: their own hollow series
+    ax = reduction_figure(rs, keys, keys[0], frozenset({1, 2})).axes[0]
+    assert series(ax) == {"fixed": n - 2, "fixed, off speed (scored as fallen)": 2,
+                          "adapted": n - 2, "adapted, off speed (scored as fallen)": 2}
+    # a grid with few combinations keeps its lines, one per human and combination
+    grid = [r | {keys[1]: 10.0 + r["point"] % 2} for r in rs]
+    ax = reduction_figure(grid, keys, keys[0]).axes[0]
+    assert len(series(ax)) == 4 and sum(series(ax).values()) == 2 * n
 
 
 def test_pareto_front():

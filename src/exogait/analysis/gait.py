@@ -34,7 +34,7 @@ class LegEvents:
 
 
 def leg_events(force: np.ndarray, dt: float, threshold: float = THRESHOLD_N,
-               min_contact_s: float = MIN_CONTACT_S) -> LegEvents:
+               min_contact_s: float = MIN_CONTACT_S, min_swing_s: float = 0.0) -> LegEvents:
     """Heel-strike and toe-off sample indices from a leg's normal force (N).
 
     Parameters
@@ -43,6 +43,9 @@ def leg_events(force: np.ndarray, dt: float, threshold: float = THRESHOLD_N,
     dt : sample interval, s.
     threshold : contact threshold, N.
     min_contact_s : contacts shorter than this are ignored.
+    min_swing_s : a contact that starts less than this after the last toe-off continues that
+        stance (a bounce of the foot, not a new step): its heel strike and the toe-off before
+        it are dropped. 0 keeps every contact.
     """
     on = np.asarray(force) > threshold
     edges = np.diff(on.astype(np.int8))
@@ -53,7 +56,10 @@ def leg_events(force: np.ndarray, dt: float, threshold: float = THRESHOLD_N,
         nxt = [d for d in downs if d > u]
         d = nxt[0] if nxt else len(on)
         if (d - u) * dt >= min_contact_s:
-            hs.append(u)
+            if to and len(to) == len(hs) and (u - to[-1]) * dt < min_swing_s:
+                to.pop()  # the foot came back down within a bounce: the same stance
+            else:
+                hs.append(u)
             if nxt:
                 to.append(d)
     return LegEvents(np.array(hs, dtype=int), np.array(to, dtype=int))

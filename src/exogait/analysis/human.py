@@ -42,13 +42,22 @@ class GaitMeasures:
     scalars: dict[str, float] = field(default_factory=dict)
 
 
-def _cycles(table: dict[str, np.ndarray], side: str, settle_s: float) -> list[tuple[int, int]]:
+#: the shortest swing that starts a new gait cycle (s): a foot that bounces off the ground for
+#: less (the uphill gait of the twenty-first session lifts its right foot for 10 ms at 2.85 s,
+#: 55 ms after it landed) stays in the same stance,
+#: so that a bounce does not count as a cycle of a few samples; adults swing about 0.4 s
+MIN_SWING_S = 0.1
+
+
+def _cycles(table: dict[str, np.ndarray], side: str,
+            settle_s: float) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """The heel-strike-to-heel-strike cycles after ``settle_s``, and the leg's toe-offs."""
     t = table["time_s"]
     dt = float(np.median(np.diff(t)))
     f = table[f"{side}_heel_grf_normal_N"] + table[f"{side}_toe_grf_normal_N"]
-    ev = leg_events(f, dt)
+    ev = leg_events(f, dt, STANCE_FORCE_N, min_swing_s=MIN_SWING_S)
     hs = [int(h) for h in ev.heel_strikes if t[h] >= settle_s]
-    return list(zip(hs[:-1], hs[1:], strict=False))
+    return list(zip(hs[:-1], hs[1:], strict=False)), ev.toe_offs
 
 
 def _mean_curve(x: np.ndarray, cycles: list[tuple[int, int]]) -> np.ndarray:
@@ -68,7 +77,7 @@ def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: f
     body_mass : kg, for the moments and power per kg (the human's mass).
     body_weight : N, for the ground forces in BW.
     """
-    cyc = _cycles(table, side, settle_s)
+    cyc, toe_offs = _cycles(table, side, settle_s)
     g = GaitMeasures(len(cyc))
     if len(cyc) < 1:
         return g
@@ -91,11 +100,10 @@ def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: f
     c["grf_vertical_bw"] = _mean_curve(table[f"{side}_grf_y_N"], cyc) / body_weight
     c["grf_fore_aft_bw"] = _mean_curve(table[f"{side}_grf_x_N"], cyc) / body_weight
     s = g.scalars
-    f = table[f"{side}_heel_grf_normal_N"] + table[f"{side}_toe_grf_normal_N"]
     stance = []
-    for a, b in cyc:
-        on = np.where(f[a:b + 1] <= STANCE_FORCE_N)[0]
-        stance.append(on[0] / (b - a) if len(on) else 1.0)
+    for a, b in cyc:  # stance ends at the cycle's toe-off (a bounce of the foot does not end it)
+        off = toe_offs[(toe_offs > a) & (toe_offs <= b)]
+        stance.append((off[0] - a) / (b - a) if len(off) else 1.0)
     s["stance_percent"] = 100.0 * float(np.mean(stance))
     stride = float(np.mean([(b - a) * dt for a, b in cyc]))
     s["stride_time_s"] = stride
@@ -223,6 +231,19 @@ def target_band(key: str) -> str:
     if lo is not None and hi is not None:
         return f"{lo:g} to {hi:g}"
     return f">= {lo:g}" if lo is not None else f"<= {hi:g}"
+
+
+def target_value_text(key: str, value: float) -> str:
+    """A target scalar as table text: two decimals, more (up to six) where two would round a
+    value outside its band onto the band's edge (0.996 BW shown as "0.996", not as a "1.00"
+    that reads as met, next to a miss of >= 1)."""
+    lo, hi = TARGETS.get(key, (None, None))
+    outside = (lo is not None and value < lo) or (hi is not None and value > hi)
+    edge = lo if lo is not None and value < lo else hi
+    digits = 2
+    while outside and digits < 6 and float(f"{value:.{digits}f}") == edge:
+        digits += 1
+    return f"{value:.{digits}f}"
 
 
 COT_TARGET_J_PER_KG_M = 3.5  # flat-1.0, muscles only (aim: 3.0)

@@ -52,6 +52,7 @@ from exogait.analysis.human import (
     gait_measures,
     on_level_ground,
     target_band,
+    target_value_text,
     timing_text,
     verdict_word,
     verdicts,
@@ -148,6 +149,12 @@ def _num(v, fmt: str = ".3f") -> str:
     if not math.isfinite(f):
         return '<span class="na">n/a</span>'
     return format(f, fmt)
+
+
+def _value_text(key: str, v) -> str:
+    """A target scalar for the adults table (:func:`target_value_text`; n/a when missing)."""
+    f = _value(v)
+    return _num(v) if f is None else target_value_text(key, f)
 
 
 def _value(v) -> float | None:
@@ -288,7 +295,7 @@ def _adults_section(runs: list[Run], colours: list[str]) -> str:
     level = [on_level_ground(_value(r.summary.get("slope_rad"))) for r in runs]
     ver = [verdicts(g) if g else None for g in ms]
     rows = [[_esc(label), _esc(target_band(k))] + [
-        f"{_num(v[k][0], '.2f')} {verdict_word(v[k][1], lv)}" if v else "-"
+        f"{_value_text(k, v[k][0])} {verdict_word(v[k][1], lv)}" if v else "-"
         for v, lv in zip(ver, level, strict=True)] for k, label in TARGET_LABELS.items()]
     errs = [curve_verdicts(g) if g else None for g in ms]
     curves = [[_esc(f"{label} ({unit})")] + [

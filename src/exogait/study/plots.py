@@ -34,6 +34,9 @@ from exogait.errors import ExogaitError
 
 REDUCTION = "metabolic reduction (%)"
 HUMAN_STYLE = {"fixed": ("#1f77b4", "o", "--"), "adapted": ("#d62728", "s", "-")}
+#: the most combinations of the other keys a reduction figure draws a line for (each human its
+#: own line); beyond it, one marker per point
+MAX_COMBINATIONS = 8
 
 
 def is_study_dir(path: str | os.PathLike) -> bool:
@@ -100,8 +103,12 @@ def _fig(w: float = 6.0, h: float = 4.0, ncols: int = 1, nrows: int = 1):
     return fig, axes
 
 
-def reduction_figure(rows, keys: list[str], key: str):
-    """The reduction against ``key``, fixed and adapted on one axis."""
+def reduction_figure(rows, keys: list[str], key: str, off_speed: frozenset[int] = frozenset()):
+    """The reduction against ``key``, fixed and adapted on one axis: a line per combination of
+    the other keys, or one marker per point where there are more than ``MAX_COMBINATIONS`` of
+    them (an HIL search, whose every condition is its own combination) or where ``off_speed``
+    names points (an HIL protocol's conditions walked off its speed tolerance, scored as falls
+    by the search: drawn hollow)."""
     fig, axes = _fig()
     ax = axes[0][0]
     others = [k for k in keys if k != key]
@@ -112,22 +119,38 @@ def reduction_figure(rows, keys: list[str], key: str):
     for r in rows:
         groups.setdefault((r["human"], *[repr(r[o]) for o in others]), []).append(r)
     combos = sorted({g[1:] for g in groups})
-    for (human, *rest), rs in sorted(groups.items()):
-        colour, marker, ls = HUMAN_STYLE.get(human, ("k", "^", ":"))
-        if rest:  # one colour per combination of the other keys, the human's line style
-            colour = f"C{combos.index(tuple(rest)) % 10}"
-        rs = sorted(rs, key=lambda r: pos[r[key]])
-        label = human + (" (" + ", ".join(f"{o.split('.')[-1]}={v}" for o, v in
-                                          zip(others, rest, strict=True)) + ")" if rest else "")
-        ax.plot([pos[r[key]] for r in rs], [_reduction(r) for r in rs], ls=ls, marker=marker,
-                color=colour, alpha=1.0 if not rest else 0.7, label=label)
+    title = f"metabolic reduction vs {key}"
+    if len(combos) > MAX_COMBINATIONS or off_speed:
+        for human in sorted({r["human"] for r in rows}):
+            colour, marker, _ = HUMAN_STYLE.get(human, ("k", "^", ":"))
+            for off in (False, True):
+                rs = [r for r in rows if r["human"] == human
+                      and (int(r["point"]) in off_speed) == off]
+                if rs:
+                    ax.plot([pos[r[key]] for r in rs], [_reduction(r) for r in rs], ls="none",
+                            marker=marker, color=colour, alpha=0.7,
+                            mfc="none" if off else colour,
+                            label=human + (", off speed (scored as fallen)" if off else ""))
+        vary = "the other key varies" if len(others) == 1 else "the other keys vary"
+        title += f"\n(one marker per point; {vary})" if others else ""
+    else:
+        for (human, *rest), rs in sorted(groups.items()):
+            colour, marker, ls = HUMAN_STYLE.get(human, ("k", "^", ":"))
+            if rest:  # one colour per combination of the other keys, the human's line style
+                colour = f"C{combos.index(tuple(rest)) % 10}"
+            rs = sorted(rs, key=lambda r: pos[r[key]])
+            label = human + (" (" + ", ".join(f"{o.split('.')[-1]}={v}" for o, v in
+                                              zip(others, rest, strict=True)) + ")"
+                             if rest else "")
+            ax.plot([pos[r[key]] for r in rs], [_reduction(r) for r in rs], ls=ls,
+                    marker=marker, color=colour, alpha=1.0 if not rest else 0.7, label=label)
     if not numeric:
         ax.set_xticks(list(pos.values()), [str(v) for v in vals])
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel(key)
     ax.set_ylabel(REDUCTION)
     ax.legend(fontsize=7)
-    ax.set_title(f"metabolic reduction vs {key}", fontsize=9)
+    ax.set_title(title, fontsize=9)
     return fig
 
 
@@ -282,8 +305,13 @@ def _figures(path: Path, points: list[int] | None) -> list[tuple[str, Any]]:
     humans = [h for h in spec.humans if any(r["human"] == h for r in rows)]
     out: list[tuple[str, Any]] = []
     varied = [k for k in keys if len({repr(r[k]) for r in rows}) > 1]
+    off_speed = frozenset()
+    if spec.optimize is not None and (path / "hil.csv").exists():
+        with (path / "hil.csv").open(newline="") as f:
+            off_speed = frozenset(int(h["evaluation"]) for h in csv.DictReader(f)
+                                  if h.get("off_speed") == "true")
     for k in varied:
-        out.append((f"reduction_{safe_name(k)}", reduction_figure(rows, keys, k)))
+        out.append((f"reduction_{safe_name(k)}", reduction_figure(rows, keys, k, off_speed)))
     if spec.optimize is None and len(varied) == 2:
         out.append(("heatmap", heatmap_figure(rows, varied[0], varied[1], humans)))
     out.append(("pareto", pareto_figure(rows, pareto_front(rows))))
