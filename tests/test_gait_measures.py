@@ -91,6 +91,19 @@ def test_cycles_timing_and_speed(measures):
     assert s["speed_m_s"] == pytest.approx(SPEED)
 
 
+def test_a_foot_bounce_stays_in_its_stance():
+    # the foot lifts for 10 ms 40 ms after the heel strike at 2 s: the same stance, not a
+    # cycle of 50 ms (a gait of the twenty-first session did this)
+    tab = synthetic_walk()
+    k = int(round(2.04 / DT))
+    for col in ("r_heel_grf_normal_N", "r_grf_y_N"):
+        tab[col][k:k + 2] = 0.0
+    s = gait_measures(tab, MASS, BW, settle_s=0.5, human_mass=MASS)
+    assert s.n_cycles == N_CYCLES - 2
+    assert s.scalars["cadence_steps_per_min"] == pytest.approx(120.0)
+    assert s.scalars["stance_percent"] == pytest.approx(60.0)
+
+
 def test_trunk_and_joint_angle_measures(measures):
     s = measures.scalars
     assert s["trunk_lean_mean_deg"] == pytest.approx(4.0, abs=1e-12)

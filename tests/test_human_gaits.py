@@ -60,7 +60,7 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: session's, human20-uphill-1.0-push-sig015-s165, keeps the same five, plantarflexes 11.0 deg
 #: and has a muscle, GAS by its mean peak activation of 0.995, saturated 3.5 % of the cycle; the
 #: twenty-first session's, human21-uphill-1.0-from-s172-s174, keeps the same five, plantarflexes
-#: 14.6 deg, has a muscle saturated 6.0 % of the cycle and steps at 114.6 steps/min, inside the
+#: 14.5 deg, has a muscle saturated 6.0 % of the cycle and steps at 114.6 steps/min, inside the
 #: band's edge: runs are deterministic, so a loss here is a changed gait or step)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
