@@ -38,15 +38,15 @@ def test_leg_events_find_strikes_and_toe_offs():
     assert list(ev.toe_offs) == [150, 260]
 
 
-def test_leg_events_keep_a_bounce_in_its_stance_when_asked():
+def test_leg_events_keep_a_bounce_in_its_stance():
     f = np.zeros(600)
     f[50:150] = 600.0
     f[154:250] = 600.0   # back down 20 ms after lifting: a bounce of the same stance
     f[300:400] = 600.0   # after a 250-ms swing: a new step
     ev = leg_events(f, DT)
-    assert list(ev.heel_strikes) == [50, 154, 300] and list(ev.toe_offs) == [150, 250, 400]
-    ev = leg_events(f, DT, min_swing_s=0.1)
     assert list(ev.heel_strikes) == [50, 300] and list(ev.toe_offs) == [250, 400]
+    ev = leg_events(f, DT, min_swing_s=0.0)   # every contact of 30 ms or more
+    assert list(ev.heel_strikes) == [50, 154, 300] and list(ev.toe_offs) == [150, 250, 400]
 
 
 def test_normalise_cycle_is_101_points_end_to_end():

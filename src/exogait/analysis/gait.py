@@ -3,9 +3,11 @@
 Events come from the vertical-ish ground reaction force of each leg (the summed normal force of
 its heel and toe spheres): a heel strike is an upward crossing of ``threshold_N`` (default 20 N,
 about 3 % of body weight), a toe-off the next downward crossing. Contacts shorter than
-``min_contact_s`` (30 ms: a touch, not a stance) are ignored. A gait cycle (stride) of a leg runs
-from one heel strike to its next one; cycles are normalised to 0-100 % in 101 points; averages
-are over the last ``n_cycles`` complete cycles (the paper uses 7).
+``min_contact_s`` (30 ms: a touch, not a stance) are ignored, and a contact that starts less
+than ``min_swing_s`` (0.1 s) after the foot left the ground continues that stance (a bounce, not
+a step). A gait cycle (stride) of a leg runs from one heel strike to its next one; cycles are
+normalised to 0-100 % in 101 points; averages are over the last ``n_cycles`` complete cycles
+(the paper uses 7).
 
 Metrics: cadence (steps/min, both legs' heel strikes), stride time and length (COM displacement
 over the stride), speed, stance and swing fractions, peak activation per muscle per cycle, cost of
@@ -22,6 +24,11 @@ from exogait.model.loader import MUSCLES, SIDES
 
 THRESHOLD_N = 20.0
 MIN_CONTACT_S = 0.03
+#: the shortest swing that starts a new gait cycle (s): a foot that bounces off the ground for
+#: less (the uphill gait of the twenty-first session lifts its right foot for 10 ms at 2.85 s,
+#: 55 ms after it landed) stays in the same stance, so that a bounce does not count as a cycle of
+#: a few samples; adults swing about 0.4 s
+MIN_SWING_S = 0.1
 N_POINTS = 101
 
 
@@ -34,7 +41,8 @@ class LegEvents:
 
 
 def leg_events(force: np.ndarray, dt: float, threshold: float = THRESHOLD_N,
-               min_contact_s: float = MIN_CONTACT_S, min_swing_s: float = 0.0) -> LegEvents:
+               min_contact_s: float = MIN_CONTACT_S,
+               min_swing_s: float = MIN_SWING_S) -> LegEvents:
     """Heel-strike and toe-off sample indices from a leg's normal force (N).
 
     Parameters
@@ -45,7 +53,7 @@ def leg_events(force: np.ndarray, dt: float, threshold: float = THRESHOLD_N,
     min_contact_s : contacts shorter than this are ignored.
     min_swing_s : a contact that starts less than this after the last toe-off continues that
         stance (a bounce of the foot, not a new step): its heel strike and the toe-off before
-        it are dropped. 0 keeps every contact.
+        it are dropped. 0 keeps every contact of ``min_contact_s`` or more.
     """
     on = np.asarray(force) > threshold
     edges = np.diff(on.astype(np.int8))

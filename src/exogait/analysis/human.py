@@ -42,20 +42,13 @@ class GaitMeasures:
     scalars: dict[str, float] = field(default_factory=dict)
 
 
-#: the shortest swing that starts a new gait cycle (s): a foot that bounces off the ground for
-#: less (the uphill gait of the twenty-first session lifts its right foot for 10 ms at 2.85 s,
-#: 55 ms after it landed) stays in the same stance,
-#: so that a bounce does not count as a cycle of a few samples; adults swing about 0.4 s
-MIN_SWING_S = 0.1
-
-
 def _cycles(table: dict[str, np.ndarray], side: str,
             settle_s: float) -> tuple[list[tuple[int, int]], np.ndarray]:
     """The heel-strike-to-heel-strike cycles after ``settle_s``, and the leg's toe-offs."""
     t = table["time_s"]
     dt = float(np.median(np.diff(t)))
     f = table[f"{side}_heel_grf_normal_N"] + table[f"{side}_toe_grf_normal_N"]
-    ev = leg_events(f, dt, STANCE_FORCE_N, min_swing_s=MIN_SWING_S)
+    ev = leg_events(f, dt, STANCE_FORCE_N)
     hs = [int(h) for h in ev.heel_strikes if t[h] >= settle_s]
     return list(zip(hs[:-1], hs[1:], strict=False)), ev.toe_offs
 
