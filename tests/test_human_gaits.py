@@ -72,6 +72,8 @@ FLAT_MET = [
         "saturated_percent_of_cycle", "grf_trough_below_both_peaks",
 ]
 MET = {
+    # flat-0.9 of the twenty-second session (human22-flat-0.9-push3-from-s166-s180) meets the
+    # stance knee (21.4 deg)
     "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
     # the flat-1.0 gait of the twenty-first session (human20-flat-1.0-sig015-s164, chosen under
     # the objective with the stance knee band, D63, and the knee limit of D8) meets the stance
@@ -88,9 +90,9 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
-#: the knee limit of the seventeenth session (D8) moved flat-0.9's by +0.5 % (4.043; the
-#: others: the twenty-first session's gaits, shipped under that limit)
-COT_AT_MOST = {"flat-0.9": 4.023 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
+#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 the
+#: twenty-second session's, the others the twenty-first session's
+COT_AT_MOST = {"flat-0.9": 4.020 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 
