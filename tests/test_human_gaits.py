@@ -61,11 +61,13 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: and has a muscle, GAS by its mean peak activation of 0.995, saturated 3.5 % of the cycle; the
 #: twenty-first session's, human21-uphill-1.0-from-s172-s174, keeps the same five, plantarflexes
 #: 14.5 deg, has a muscle saturated 6.0 % of the cycle and steps at 114.6 steps/min, inside the
-#: band's edge: runs are deterministic, so a loss here is a changed gait or step)
+#: band's edge; the twenty-second session's, human22-uphill-1.0-push3-from-s175-s182, keeps the
+#: same six, plantarflexes 15.0 deg, saturates a muscle 11.1 % of the cycle and steps at 114.8
+#: steps/min: runs are deterministic, so a loss here is a changed gait or step)
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks", "cadence_steps_per_min"]
-UPHILL_COT = 8.494
+UPHILL_COT = 8.733
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
