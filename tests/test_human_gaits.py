@@ -92,8 +92,8 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
-#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 the
-#: twenty-second session's, the others the twenty-first session's
+#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 and
+#: uphill-1.0 the twenty-second session's, the others the twenty-first session's
 COT_AT_MOST = {"flat-0.9": 4.020 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
