@@ -352,3 +352,84 @@ def test_gh2010_load_balance_runs_through_the_compiled_step():
     hip = [f"{s}_{m}_excitation" for s in ("r", "l") for m in ("HAM", "GLU", "ILI")]
     assert any(a[c][0] != b[c][0] for c in hip)
     assert np.all(np.isfinite(b["com_vx_m_s"]))
+
+
+def test_gh2010_speed_trigger_responds_only_outside_the_speed_dead_band():
+    p = rf.Param
+    w = W0.copy()
+    w[[p.PHI0_SW, p.K_P_ILI_SW, p.K_P_HAM_SW]] = 0.3, 0.5, 0.8  # placement terms on too
+    w[[p.K_EXT_TR, p.K_ILI_TR, p.V0_TR, p.DV_TR]] = 0.6, 0.9, 1.0, 0.1
+    ref = -0.105
+    left = rf.N_MUSCLES_PER_LEG
+
+    def at(v):
+        return one_row(**{"r.load": 0.8, "l.load": 0.5, "q_UB": -0.11, "dq_UB": 0.05,
+                          "r.l_ILI": 0.8, "l.l_ILI": 0.75, "r.phi_leg": 0.2,
+                          "l.phi_leg": -0.1, "v_COM": v})
+
+    # inside the band (and on its edge) the variant is gh2010_load_balance exactly
+    for v in (0.9, 0.95, 1.0, 1.05):
+        for phase in range(5):
+            assert np.array_equal(
+                excite(w, [phase, EARLY_SWING], at(v), rf.VARIANT_GH2010_SPEED_TRIGGER, ref),
+                excite(w, [phase, EARLY_SWING], at(v), rf.VARIANT_GH2010_LOAD_BALANCE, ref))
+    # 0.3 m/s slow: e = -0.2; the stance extensors gain 0.6 * 0.2 inside their clip
+    c = rf.INITIAL_PARAMS
+    w_more = w.copy()
+    w_more[p.C_HAM] += 0.6 * 0.2
+    w_more[p.C_GLU] += 0.6 * 0.2
+    for phase in (EARLY_STANCE, LATE_STANCE):
+        trig = excite(w, [phase, phase], at(0.7), rf.VARIANT_GH2010_SPEED_TRIGGER, ref)
+        bal = excite(w_more, [phase, phase], at(0.7), rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+        assert trig == pytest.approx(bal, rel=1e-12, abs=1e-15)
+        assert trig[rf.HAM] > excite(w, [phase, phase], at(0.7),
+                                     rf.VARIANT_GH2010_LOAD_BALANCE, ref)[rf.HAM]
+    # 0.25 m/s fast: e = +0.15; the swing ILI gains 0.9 * 0.15 inside its clip
+    for phase in (EARLY_SWING, LANDING):
+        trig = excite(w, [phase, phase], at(1.25), rf.VARIANT_GH2010_SPEED_TRIGGER, ref)
+        bal = excite(w, [phase, phase], at(1.25), rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+        assert trig[rf.ILI] == pytest.approx(bal[rf.ILI] + 0.9 * 0.15)
+        others = [i for i in range(rf.N_EXCITATIONS) if i not in (rf.ILI, left + rf.ILI)]
+        assert np.array_equal(trig[others], bal[others])
+    # liftoff: no trigger term (C2_ILI, no extensors)
+    assert np.array_equal(
+        excite(w, [LIFTOFF, LIFTOFF], at(0.5), rf.VARIANT_GH2010_SPEED_TRIGGER, ref),
+        excite(w, [LIFTOFF, LIFTOFF], at(0.5), rf.VARIANT_GH2010_LOAD_BALANCE, ref))
+    assert c["K_EXT_TR"] == c["K_ILI_TR"] == 0.0  # the initial values: load_balance exactly
+    w0 = W0.copy()
+    for phase in range(5):
+        assert np.array_equal(
+            excite(w0, [phase, LATE_STANCE], at(0.4), rf.VARIANT_GH2010_SPEED_TRIGGER, ref),
+            excite(w0, [phase, LATE_STANCE], at(0.4), rf.VARIANT_GH2010_LOAD_BALANCE, ref))
+    # the speed is read with the hip delay: a newer row with another speed is not seen
+    two = np.vstack([at(0.7), at(1.0)])
+    out = np.zeros(rf.N_EXCITATIONS)
+    rf.excitations(w, np.array([LATE_STANCE, LATE_STANCE], dtype=np.int64), two, 1,
+                   np.array([0, 0, 1], dtype=np.int64), out, rf.VARIANT_GH2010_SPEED_TRIGGER,
+                   ref)
+    assert out == pytest.approx(
+        excite(w, [LATE_STANCE, LATE_STANCE], at(0.7), rf.VARIANT_GH2010_SPEED_TRIGGER, ref))
+    assert rf.variant_param_names("gh2010_speed_trigger") == (
+        rf.PARAM_NAMES[:38] + tuple(r[0] for r in rf.TRIGGER_PARAMETERS))
+
+
+def test_gh2010_speed_trigger_runs_through_the_compiled_step():
+    # the scenario key reaches the kernel and the kernel reads the centre of mass' speed: a band
+    # the speed never leaves (0-2 m/s) walks as gh2010_load_balance bit for bit; a narrow one
+    # changes the hip muscles (the delayed speed reads 0 m/s in the first control step, as every
+    # delayed sensor reads before its first sample)
+    model = exogait.load_model()
+    p = rf.Param
+    runs = {}
+    for name, dv in (("load", None), ("wide", 1.0), ("narrow", 0.05)):
+        variant = "gh2010_load_balance" if dv is None else "gh2010_speed_trigger"
+        scen = exogait.load_scenario("flat-1.0", {"controller.variant": variant})
+        w, _ = exogait.load_params("flat-1.0", scen)
+        w[[p.K_EXT_TR, p.K_ILI_TR, p.V0_TR]] = 0.5, 0.5, 1.0
+        if dv is not None:
+            w[p.DV_TR] = dv
+        runs[name] = exogait.simulate(model, scen, w, duration=0.3).timeseries
+    cols = [c for c in runs["load"] if c.endswith("_excitation")]
+    assert all(np.array_equal(runs["load"][c], runs["wide"][c]) for c in cols)
+    hip = [f"{s}_{m}_excitation" for s in ("r", "l") for m in ("HAM", "GLU", "ILI")]
+    assert any(not np.array_equal(runs["load"][c], runs["narrow"][c]) for c in hip)

@@ -208,7 +208,7 @@ class Simulation:
     model : Model
     scenario : Scenario
     params : ndarray or mapping, optional
-        Reflex parameters (all of ``PARAM_NAMES``, the first 29, 38 or 40, or name -> value);
+        Reflex parameters (all of ``PARAM_NAMES``, the first 29, 38, 40 or 42, or name -> value);
         the scenario's set when omitted.
     mode : {"fast", "paper"}
     muscle_control : {"reflex", "external"}
@@ -418,7 +418,7 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
         From :func:`exogait.load_scenario`.
     params : ndarray, optional
         The reflex parameters (``exogait.control.reflex.PARAM_NAMES`` order; a vector of the
-        first 29, 38 or 40 is extended with the later tables' initial values); the scenario's
+        first 29, 38, 40 or 42 is extended with the later tables' initial values); the scenario's
         parameter set when omitted.
     duration : float, optional
         Simulated time, s (default: the scenario's).

@@ -20,7 +20,8 @@ when it pitches backward.
 
 Normalized quantities: ``l~ = l_M / l_opt`` (fiber length over optimal fiber length) and
 ``F~ = F_T / F_opt`` (tendon force over optimal, i.e. maximum isometric, force). All gains are
-positive numbers; the equations carry the signs (decisions.md D17).
+positive numbers; the equations carry the signs (decisions.md D17). The exception is the speed
+trigger's two gains, which are signed (D67).
 
 Equations
 ---------
@@ -65,7 +66,9 @@ vector recorded ``delay_steps[g]`` control steps ago, where the group ``g`` is
 * ``DELAY_HIP`` (2): HAM, GLU, ILI loops -- ``q_UB``, ``dq_UB``, ``F~_GLU``, ``l~_ILI``,
   ``l~_HAM`` (and ``F~_HAM``, read only by the ``gh2010_swing`` variant's swing HAM law, the
   leg angles, centre-of-mass offset and speed read by the ``gh2010_placement`` variant's
-  swing laws, and the leg load read by the ``gh2010_load_balance`` variant's stance laws).
+  swing laws, and the leg load read by the ``gh2010_load_balance`` variant's stance laws; the
+  centre-of-mass speed is also read by the ``gh2010_speed_trigger`` variant's stance and swing
+  laws).
 
 Variants (``excitations``' ``variant``): the paper's laws above (``paper``), Geyer & Herr's
 stance reference and clipped swing ILI terms (``gh2010``), with their swing HAM law
@@ -76,7 +79,9 @@ push-off drive of SOL and GAS in late stance and liftoff (``gh2010_pushoff``, D5
 with a stretch reflex of the soleus in stance and liftoff (``gh2010_sol_length``, D57; the
 soleus length is read with the ankle delay), and that with the stance trunk feedback of HAM,
 GLU and ILI multiplied by the leg's load (``gh2010_load_balance``, D59; the load is read with
-the hip delay).
+the hip delay), and that with a response of the stance hip extensors and the swing ILI to the
+centre of mass' forward speed once it leaves a dead band (``gh2010_speed_trigger``, D67; the
+speed is read with the hip delay).
 
 The gait phases themselves are used without delay.
 """
@@ -188,8 +193,20 @@ SOL_LENGTH_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
 PAPER_PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in REFLEX_PARAMETERS)
 """The paper's 29 reflex parameters, the first entries of ``w``."""
 N_PAPER_PARAMS = len(REFLEX_PARAMETERS)
+#: Parameters of the ``gh2010_speed_trigger`` variant (decisions.md D67): a response to the
+#: forward speed of the centre of mass only once it leaves a dead band,
+#: ``e = sign(v - v0_TR) {|v - v0_TR| - dv_TR}_+``, added to the stance hip extensors (HAM and
+#: GLU: ``- K_EXT_TR e``, so a body slower than the band drives them more) and to the swing ILI
+#: (``+ K_ILI_TR e``). Zero gains (the initial values) are ``gh2010_load_balance`` exactly. The
+#: gains are signed so that the search, not this table, picks the direction.
+TRIGGER_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
+    ("K_EXT_TR", "1 (excitation per m/s)", 0.0, -10.0, 10.0),
+    ("K_ILI_TR", "1 (excitation per m/s)", 0.0, -10.0, 10.0),
+    ("v0_TR", "m/s (centre of the dead band)", 1.0, 0.0, 2.5),
+    ("dv_TR", "m/s (half-width of the dead band)", 0.1, 0.0, 1.0),
+)
 PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS,
-                    SOL_LENGTH_PARAMETERS)
+                    SOL_LENGTH_PARAMETERS, TRIGGER_PARAMETERS)
 """The parameter tables in ``w`` order: the paper's, then each later variant's own."""
 ALL_PARAMETERS = tuple(row for table in PARAMETER_TABLES for row in table)
 N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
@@ -197,7 +214,8 @@ N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
 PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in ALL_PARAMETERS)
 """Every reflex parameter (the vector ``w``), in array order: the paper's 29, then the
 placement variants' (:data:`PLACEMENT_PARAMETERS`), then the push-off variant's
-(:data:`PUSHOFF_PARAMETERS`), then the soleus stretch reflex's (:data:`SOL_LENGTH_PARAMETERS`)."""
+(:data:`PUSHOFF_PARAMETERS`), then the soleus stretch reflex's (:data:`SOL_LENGTH_PARAMETERS`),
+then the speed trigger's (:data:`TRIGGER_PARAMETERS`)."""
 N_PARAMS = len(ALL_PARAMETERS)
 PARAM_UNITS: dict[str, str] = {r[0]: r[1] for r in ALL_PARAMETERS}
 """Unit of each parameter (``1`` = dimensionless)."""
@@ -294,12 +312,14 @@ VARIANT_GH2010_PLUS_PLACEMENT = 4
 VARIANT_GH2010_PUSHOFF = 5
 VARIANT_GH2010_SOL_LENGTH = 6
 VARIANT_GH2010_LOAD_BALANCE = 7
+VARIANT_GH2010_SPEED_TRIGGER = 8
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
             "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
             "gh2010_pushoff": VARIANT_GH2010_PUSHOFF,
             "gh2010_sol_length": VARIANT_GH2010_SOL_LENGTH,
-            "gh2010_load_balance": VARIANT_GH2010_LOAD_BALANCE}
+            "gh2010_load_balance": VARIANT_GH2010_LOAD_BALANCE,
+            "gh2010_speed_trigger": VARIANT_GH2010_SPEED_TRIGGER}
 
 # The vasti's force-feedback switch xi (``excitations``' ``fem_switch``; decisions.md D65).
 FEM_SWITCH_PAPER = 0
@@ -329,7 +349,7 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         the 38 of those two tables for ``gh2010_plus_placement``; those 38 and the push-off
         table for ``gh2010_pushoff``; those 38 and the soleus stretch table for
         ``gh2010_sol_length``; the 38 for ``gh2010_load_balance``, which has no parameters of
-        its own.
+        its own; those 38 and the trigger table for ``gh2010_speed_trigger``.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
@@ -337,6 +357,8 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in PUSHOFF_PARAMETERS)
     if VARIANTS[variant] == VARIANT_GH2010_SOL_LENGTH:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in SOL_LENGTH_PARAMETERS)
+    if VARIANTS[variant] == VARIANT_GH2010_SPEED_TRIGGER:
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in TRIGGER_PARAMETERS)
     if VARIANTS[variant] in (VARIANT_GH2010_PLUS_PLACEMENT, VARIANT_GH2010_LOAD_BALANCE):
         return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
@@ -385,7 +407,7 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     d : Mapping[str, float]
         The paper's 29 names (:data:`PAPER_PARAM_NAMES`), each with a finite number, and any of
         the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`,
-        :data:`SOL_LENGTH_PARAMETERS`); one of
+        :data:`SOL_LENGTH_PARAMETERS`, :data:`TRIGGER_PARAMETERS`); one of
         those left out takes its initial value, so a parameter set of the other variants reads
         unchanged.
 
@@ -422,13 +444,14 @@ COMPLETABLE_LENGTHS: tuple[int, ...] = tuple(
     sum(len(t) for t in PARAMETER_TABLES[:k]) for k in range(1, len(PARAMETER_TABLES) + 1))
 """Lengths of a ``w`` vector :func:`complete_params` accepts: the paper's 29, with the placement
 parameters (38, the records before the push-off variant), with the push-off parameters (40, the
-records before the soleus stretch reflex), and all of them."""
+records before the soleus stretch reflex), with the soleus stretch reflex's (42, the records
+before the speed trigger), and all of them."""
 
 
 def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """A ``w`` vector of the first 29, 38 or 40 parameters (:data:`COMPLETABLE_LENGTHS`) extended
-    with the later tables' initial values (a vector of all :data:`N_PARAMS` is returned as a
-    copy)."""
+    """A ``w`` vector of the first 29, 38, 40 or 42 parameters (:data:`COMPLETABLE_LENGTHS`)
+    extended with the later tables' initial values (a vector of all :data:`N_PARAMS` is
+    returned as a copy)."""
     w = np.asarray(w, dtype=np.float64)
     if w.ndim != 1 or w.shape[0] not in COMPLETABLE_LENGTHS:
         raise ValueError(f"expected {', '.join(map(str, COMPLETABLE_LENGTHS))} reflex "
@@ -437,7 +460,7 @@ def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
-    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38 or 40 is
+    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38, 40 or 42 is
     extended by :func:`complete_params`) to a name -> value dict."""
     w = complete_params(w)
     return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}
@@ -618,8 +641,14 @@ def excitations(
         leg's load ``L`` (sensor ``S_LOAD``, read with the hip delay), e.g. ``HAM = {C_HAM -
         L (K_q_HAM (q_UB - q_ref) + K_dq_HAM dq_UB)}_+``: a leg balances the trunk in
         proportion to the weight it carries (after Song & Geyer 2015; D59).
+        :data:`VARIANT_GH2010_SPEED_TRIGGER` (8): as 7, with the forward speed of the centre
+        of mass outside a dead band, ``e = sign(v - v0_TR) {|v - v0_TR| - dv_TR}_+`` (sensor
+        ``S_V_COM``, read with the hip delay), added inside the stance HAM and GLU laws
+        (``- K_EXT_TR e``, beside their constants) and the swing ILI law (``+ K_ILI_TR e``, in
+        early swing and landing): a response that is silent while the walk keeps its speed
+        (D67).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 7.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 8.
     fem_switch : int
         :data:`FEM_SWITCH_PAPER` (0, default): eq. (5), the FEM force feedback is off while the
         knee is nearly straight (flexion below ``q_knee_threshold``) *and* extending.
@@ -663,7 +692,15 @@ def excitations(
     dev_st = dev if variant == VARIANT_PAPER else q_ub - stance_reference
     # variant 7: the stance trunk feedback scaled by the leg's load (D59); the other variants
     # keep their own expressions, so that their results stay bit for bit
-    scaled = variant == VARIANT_GH2010_LOAD_BALANCE
+    scaled = variant == VARIANT_GH2010_LOAD_BALANCE or variant == VARIANT_GH2010_SPEED_TRIGGER
+    # variant 8: the speed error outside the dead band (D67); zero for the other variants
+    trigger = variant == VARIANT_GH2010_SPEED_TRIGGER
+    e_tr = 0.0
+    if trigger:
+        e_v = hist[rh, S_V_COM] - w[Param.V0_TR]
+        e_tr = _pos(abs(e_v) - w[Param.DV_TR])
+        if e_v < 0.0:
+            e_tr = -e_tr
 
     for side in range(2):
         ph = phases[side]
@@ -727,7 +764,7 @@ def excitations(
 
         # Swing-leg placement (variant 3): drive the leg toward the target angle, the stance
         # leg's centre-of-mass offset and the body's speed setting where the foot lands.
-        # Variant 3 uses these terms as its swing laws; variants 4-7 add them to gh2010's
+        # Variant 3 uses these terms as its swing laws; variants 4-8 add them to gh2010's
         # (zero gains: gh2010 exactly). They are zero outside swing and for variants 0-2.
         p_ham = 0.0
         p_glu = 0.0
@@ -745,10 +782,17 @@ def excitations(
             add_ham = add_glu = add_ili = 0.0
         else:
             add_ham, add_glu, add_ili = p_ham, p_glu, p_ili
+        # the stance extensors' constants, with variant 8's speed response beside them
+        c_ham = w[Param.C_HAM]
+        c_glu = w[Param.C_GLU]
+        if trigger:
+            add_ili += w[Param.K_ILI_TR] * e_tr  # read in early swing and landing only
+            c_ham -= w[Param.K_EXT_TR] * e_tr
+            c_glu -= w[Param.K_EXT_TR] * e_tr
 
         # (6) HAM.
         if stance:
-            u_ham = _stance_trunk(w[Param.C_HAM], w[Param.K_Q_HAM], w[Param.K_DQ_HAM], dev_st,
+            u_ham = _stance_trunk(c_ham, w[Param.K_Q_HAM], w[Param.K_DQ_HAM], dev_st,
                                   dq_ub, load, scaled)
         elif variant == VARIANT_GH2010_PLACEMENT:
             u_ham = _pos(p_ham)  # zero in liftoff
@@ -761,7 +805,7 @@ def excitations(
 
         # (7) GLU.
         if stance:
-            u_glu = _stance_trunk(w[Param.C_GLU], w[Param.K_Q_GLU], w[Param.K_DQ_GLU], dev_st,
+            u_glu = _stance_trunk(c_glu, w[Param.K_Q_GLU], w[Param.K_DQ_GLU], dev_st,
                                   dq_ub, load, scaled)
         elif ph == 2:
             u_glu = 0.0
