@@ -15,7 +15,14 @@ Usage: python optimizations/human24-uphill-terms.py OUT.json RECORD [RECORD ...]
 ``human20-uphill-1.0-push-sig015-s165``, ``human21-uphill-1.0-from-s172-s174``,
 ``human22-uphill-1.0-push3-from-s175-s182``, ``human23-uphill-1.0-push3-from-s182-s189``,
 ``human23-uphill-1.0-push3-from-s189-s190`` and ``human24-uphill-1.0-noknee-from-s190-s195``
-(each as ``optimizations/NAME``).
+(each as ``optimizations/NAME``). ``optimizations/human25-flat-terms.json`` (twenty-fifth
+session) was made with the flat-1.0 records ``human20-flat-1.0-sig015-s164`` (the shipped gait),
+``human24-flat-1.0-from-effortrobust-s201-speed-s202``,
+``human25-flat-1.0-trigger-from-s206-speed-s208``,
+``human25-flat-1.0-trigger-from-s209-speed-s214``,
+``human25-flat-1.0-trigger-from-s208-noloadrate-s215``,
+``human25-flat-1.0-trigger-from-s215-speed-s216`` and
+``human25-flat-1.0-trigger-from-s216-speed-s217``; the weight is the flat-1.0 records' own.
 """
 
 import json
