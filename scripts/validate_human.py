@@ -265,6 +265,8 @@ def main() -> None:
                       "peak hip extension moment (N m/kg), adults ~0.5-1.0 (Bovi et al. "
                       "2011's mean curve: 0.35)"),
                      ("stance_percent", "stance (% cycle), adults ~60"),
+                     ("min_toe_clearance_mm", "minimum toe clearance in swing (mm, median), "
+                      "adults 11.1 +- 5.7 (Schulz 2011), ~13 (Winter 1991)"),
                      ("stride_length_m", "stride length (m)")):
         L.append(f"| {label} | - | " + " | ".join(f"{rows[n][1].scalars.get(k, math.nan):.2f}"
                                                    for n in rows) + " |")

@@ -44,6 +44,9 @@ GRF_BW = [(0.0, 0.3), (0.02, 0.6), (0.04, 0.4), (0.12, 1.2), (0.30, 0.75), (0.48
 HIP = [(0.0, 30.0), (0.5, -15.0), (0.85, 38.0), (1.0, 30.0)]
 KNEE = [(0.0, 5.0), (0.15, 18.0), (0.4, 4.0), (0.72, 62.0), (1.0, 5.0)]
 ANKLE = [(0.0, 0.0), (0.1, -6.0), (0.45, 12.0), (0.62, -17.0), (0.8, 2.0), (1.0, 0.0)]
+#: the toe above the ground, m: on it through stance, a peak after toe-off, the mid-swing low
+#: (12 mm), a higher peak before heel strike; lower at both ends than at the low
+TOE = [(0.0, 0.0), (0.60, 0.0), (0.66, 0.030), (0.75, 0.012), (0.92, 0.060), (1.0, 0.0)]
 
 
 def _curve(corners, phase):
@@ -65,7 +68,8 @@ def synthetic_walk() -> dict[str, np.ndarray]:
            "r_hip_torque_Nm": np.full(n, -0.8 * MASS),       # 0.8 N m/kg of extension
            "r_knee_torque_Nm": np.zeros(n),
            "r_ankle_torque_Nm": np.full(n, -40.0),
-           "r_ankle_velocity_deg_s": np.full(n, -100.0)}     # 40 * 100 deg/s of power
+           "r_ankle_velocity_deg_s": np.full(n, -100.0),     # 40 * 100 deg/s of power
+           "r_toe_clearance_m": _curve(TOE, phase)}
     for side in ("r", "l"):
         for m in MUSCLES:
             tab[f"{side}_{m}_metabolic_rate_W"] = np.full(n, 10.0)
@@ -112,6 +116,14 @@ def test_trunk_and_joint_angle_measures(measures):
     assert s["hip_max_in_swing_deg"] == pytest.approx(38.0)
     assert s["stance_knee_peak_deg"] == pytest.approx(18.0)
     assert s["ankle_plantarflexion_at_toe_off_deg"] == pytest.approx(17.0)
+
+
+def test_minimum_toe_clearance_is_the_low_between_the_swing_peaks(measures):
+    # not the swing's lowest point (0 at toe-off and at heel strike), the mid-swing low
+    assert measures.scalars["min_toe_clearance_mm"] == pytest.approx(12.0)
+    tab = synthetic_walk()
+    del tab["r_toe_clearance_m"]  # a time series written before the column
+    assert "min_toe_clearance_mm" not in gait_measures(tab, MASS, BW, settle_s=0.5).scalars
 
 
 def test_ground_force_measures(measures):

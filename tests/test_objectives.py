@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 import exogait
-from exogait.core.layout import QUANTITY_NAMES, Penalty, Quantity
+from exogait.core import step as core_step
+from exogait.core.layout import (
+    MID_SWING_WINDOW_M,
+    QUANTITY_NAMES,
+    Grf,
+    Penalty,
+    Quantity,
+    Status,
+)
 from exogait.errors import ExogaitError
 from exogait.optimize.objective import evaluate_summary
 from exogait.optimize.objectives import (
@@ -171,6 +179,52 @@ def test_stance_knee_flexion_measure(model, scenario):
     got = sim.data.range_sums[0] / sim.data.range_steps[0]
     assert got > 0.0
     assert got == pytest.approx(float(np.mean(per[keep])), rel=1e-9, abs=1e-15)
+
+
+def test_swing_clearance_measure(model, scenario):
+    # the lowest sphere of a swinging foot counts only while that foot passes the other one
+    # (swing phases, feet within MID_SWING_WINDOW_M fore-aft), read as the step reads it:
+    # between stages 1-3 (sensors, phases, forces) and 4-7 (measures, integration)
+    lo, hi = 0.02, 1.0  # m: a floor above the shipped gait's clearance, so the sum is not 0
+    rm = RangeMeasure(Quantity.SWING_CLEARANCE, lo, hi, Penalty.ABSOLUTE, 0.0)
+    sim = Simulation(model, scenario, range_measures=(rm,))
+    m, d = sim.model, sim.data
+    n_sph = d.work.grf.shape[0] // 2
+    n, total, counted, low_outside = 600, 0.0, 0, False
+    for _ in range(n):
+        assert core_step.step1(m, d) == Status.RUNNING
+        for side in (0, 1):
+            clear = -float(np.max(d.work.grf[side * n_sph:(side + 1) * n_sph, Grf.DEPTH]))
+            passing = d.phases[side] >= 3 and abs(
+                d.foot_offset[side] - d.foot_offset[1 - side]) <= MID_SWING_WINDOW_M
+            if passing:
+                total += max(lo - clear, 0.0)
+                counted += 1
+            # the check can fail: a foot on the ground or just lifted is below the floor
+            low_outside |= clear < lo
+        assert core_step.step2(m, d) == Status.RUNNING
+    assert counted >= 20 and low_outside  # several passes seen; feet low outside them too
+    assert d.range_steps[0] == n
+    assert d.range_sums[0] > 0.0
+    assert d.range_sums[0] / n == pytest.approx(total / n, rel=1e-12)
+
+
+def test_recorded_clearance_is_each_spheres_height_above_the_plane(model):
+    # on a slope, so that the height is the plane's normal distance, not the world's y
+    scen = exogait.load_scenario("flat-1.0", {"slope_percent": 3.0})
+    n = 300
+    sim = Simulation(model, scen, record=n + 1)
+    m, d = sim.model, sim.data
+    heights = []
+    for _ in range(n):
+        assert core_step.step1(m, d) == Status.RUNNING
+        heights.append(-d.work.grf[:, Grf.DEPTH].copy())
+        assert core_step.step2(m, d) == Status.RUNNING
+    heights = np.array(heights)
+    cols = [f"{s}_{sph}_clearance_m" for s in ("r", "l") for sph in ("heel", "toe")]
+    rec = np.column_stack([d.rec[:n, sim.columns.index(c)] for c in cols])
+    assert np.array_equal(rec, heights)
+    assert rec.min() < 0.0 < rec.max()  # pressed into the ground and in the air both seen
 
 
 def test_pelvis_acceleration_measure(model, scenario):

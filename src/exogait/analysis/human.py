@@ -2,11 +2,12 @@
 
 :func:`gait_measures` computes, from a run's time series (right leg, every complete gait cycle
 after ``settle_s``), the cycle-averaged joint angles, moments, ground forces and ankle power,
-and the scalars (trunk lean, hip range, stance knee, push-off, GRF peaks, cadence, stance, peak
-activations, saturation, cost of transport). :data:`TARGETS` holds the acceptance bands of the
-human-like gaits (adult walking after Winter 2009 and Perry & Burnfield 2010, as the project's
-issue states them); :func:`verdicts` checks a run against them. Normative curves
-(``exogait/data/normative``) are for validation only: nothing here enters an objective.
+and the scalars (trunk lean, hip range, stance knee, push-off, GRF peaks, cadence, stance,
+minimum toe clearance, peak activations, saturation, cost of transport). :data:`TARGETS` holds
+the acceptance bands of the human-like gaits (adult walking after Winter 2009 and Perry &
+Burnfield 2010, as the project's issue states them); :func:`verdicts` checks a run against them.
+Normative curves (``exogait/data/normative``) are for validation only: nothing here enters an
+objective.
 """
 
 from __future__ import annotations
@@ -59,6 +60,28 @@ def _mean_curve(x: np.ndarray, cycles: list[tuple[int, int]]) -> np.ndarray:
     return np.mean(out, axis=0)
 
 
+def toe_clearances(table: dict[str, np.ndarray], side: str, cycles: list[tuple[int, int]],
+                   toe_offs: np.ndarray) -> np.ndarray:
+    """Minimum toe clearance of each cycle's swing, m: the lowest height of the toe contact
+    sphere above the ground plane between its two peaks of the swing (the first after toe-off,
+    the last before heel strike), the trip-prone instant of mid-swing (Winter 1991). Cycles
+    without a toe-off, or swings too short to hold two peaks, are skipped."""
+    toe = table[f"{side}_toe_clearance_m"]
+    out = []
+    for a, b in cycles:
+        off = toe_offs[(toe_offs > a) & (toe_offs <= b)]
+        if not len(off):
+            continue
+        c = toe[int(off[0]):b + 1]
+        if len(c) < 3:
+            continue
+        half = len(c) // 2
+        i1 = int(np.argmax(c[:half]))
+        i2 = half + int(np.argmax(c[half:]))
+        out.append(float(c[i1:i2 + 1].min()))
+    return np.array(out)
+
+
 def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: float,
                   side: str = "r", settle_s: float = 2.0,
                   human_mass: float | None = None) -> GaitMeasures:
@@ -98,6 +121,9 @@ def gait_measures(table: dict[str, np.ndarray], body_mass: float, body_weight: f
         off = toe_offs[(toe_offs > a) & (toe_offs <= b)]
         stance.append((off[0] - a) / (b - a) if len(off) else 1.0)
     s["stance_percent"] = 100.0 * float(np.mean(stance))
+    if f"{side}_toe_clearance_m" in table:  # time series written before the column: none
+        mtc = toe_clearances(table, side, cyc, toe_offs)
+        s["min_toe_clearance_mm"] = 1000.0 * float(np.median(mtc)) if len(mtc) else math.nan
     stride = float(np.mean([(b - a) * dt for a, b in cyc]))
     s["stride_time_s"] = stride
     s["cadence_steps_per_min"] = 120.0 / stride

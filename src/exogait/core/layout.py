@@ -127,6 +127,10 @@ class Grf(IntEnum):
     DEPTH = 5  #: m, penetration (negative: clearance)
 
 
+MID_SWING_WINDOW_M = 0.1
+"""Half-width, m, of the fore-aft window around the other foot in which ``swing_clearance``
+reads the swinging foot: where its toe passes lowest (minimum toe clearance; D69)."""
+
 #: per-step quantities a range measure can bound: (name, unit in objective files, SI factor,
 #: per leg, meaning). Angles are written in degrees in objective files, radians inside.
 QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
@@ -147,6 +151,9 @@ QUANTITY_TABLE: tuple[tuple[str, str, float, bool, str], ...] = (
     ("stance_knee_flexion", "deg", 0.017453292519943295, True,
      "knee flexion (+flexion) from the leg's heel strike to the other leg's (early and late "
      "stance, not liftoff)"),
+    ("swing_clearance", "mm", 0.001, True,
+     "lowest clearance of the foot's contact spheres above the ground plane while the leg "
+     f"swings past the other foot (swing phases, feet within {MID_SWING_WINDOW_M:g} m fore-aft)"),
 )
 Quantity = IntEnum("Quantity", [(n.upper(), i) for i, (n, _, _, _, _) in
                                 enumerate(QUANTITY_TABLE)])

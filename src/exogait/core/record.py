@@ -25,7 +25,7 @@ JOINT_COLUMNS = ("angle_deg", "velocity_deg_s", "torque_Nm")
 LEG_COLUMNS = ("knee_limit_torque_Nm", "exo_angle_deg", "exo_deflection_deg",
                "exo_cable_force_N", "exo_assist_torque_Nm", "exo_interaction_torque_Nm",
                "phase", "leg_load_bw")
-SPHERE_COLUMNS = ("grf_normal_N", "grf_friction_N")
+SPHERE_COLUMNS = ("grf_normal_N", "grf_friction_N", "clearance_m")
 LEG_TOTAL_COLUMNS = ("grf_x_N", "grf_y_N")
 MUSCLE_COLUMNS = ("excitation", "activation", "fiber_length_m", "fiber_velocity_m_s",
                   "mtu_length_m", "force_N", "metabolic_rate_W", "activation_heat_W",
@@ -102,10 +102,11 @@ def record_row(m, d, t, row):
             i = first + k
             row[c] = W.grf[i, Grf.NORMAL]
             row[c + 1] = W.grf[i, Grf.FRICTION]
+            row[c + 2] = -W.grf[i, Grf.DEPTH]  # above the plane; negative while pressed in
             if k > 0:
                 gx += W.grf[i, Grf.FX]
                 gy += W.grf[i, Grf.FY]
-            c += 2
+            c += 3
         row[c] = gx
         row[c + 1] = gy
         c += 2

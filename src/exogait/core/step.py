@@ -51,6 +51,7 @@ from exogait.control.reflex import (
 from exogait.core.layout import (
     MAX_COM_HEIGHT_M,
     MAX_COM_SPEED_M_S,
+    MID_SWING_WINDOW_M,
     Com,
     Counter,
     ExoControl,
@@ -476,6 +477,15 @@ def range_measures(m, d):
                         continue
                     x = abs(_foot_normal_force(W, side, n_sph) / m.body_weight
                             - d.grf_normal_before[side]) / m.dt_control
+                elif q == Quantity.SWING_CLEARANCE:
+                    # the swinging foot as it passes the other one: where a trip happens
+                    if d.phases[side] < EARLY_SWING or abs(
+                            d.foot_offset[side] - d.foot_offset[n_legs - 1 - side]
+                    ) > MID_SWING_WINDOW_M:
+                        continue
+                    x = -W.grf[side * n_sph, Grf.DEPTH]
+                    for j in range(1, n_sph):
+                        x = min(x, -W.grf[side * n_sph + j, Grf.DEPTH])
                 elif q == Quantity.STRIDE_TIME:
                     if d.stride_time[side] <= 0.0:
                         continue  # no stride measured yet
