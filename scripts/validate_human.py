@@ -23,6 +23,7 @@ import numpy as np
 
 import exogait
 from exogait.analysis.human import (
+    ADULT_MIN_TOE_CLEARANCE_MM,
     ANGLE_CURVES,
     COT_TARGET_J_PER_KG_M,
     CURVE_LABELS,
@@ -31,6 +32,7 @@ from exogait.analysis.human import (
     KINETIC_CURVES,
     KINETIC_RMS_SHARE,
     METABOLIC_PARTS,
+    MIN_TOE_CLEARANCE_LABEL,
     NOISE_SEEDS,
     PUSH_TIMES_S,
     RMS_TARGET_DEG,
@@ -259,14 +261,15 @@ def main() -> None:
             v, ok = ver[n].get(k, (math.nan, False))
             cells.append(f"{target_value_text(k, v)} {verdict_mark(ok, flat[n])}")
         L.append(f"| {TARGET_LABELS[k]} | {target_band(k)} | " + " | ".join(cells) + " |")
+    mtc_mean, mtc_sd = ADULT_MIN_TOE_CLEARANCE_MM
     for k, label in (("ankle_push_off_power_W_per_kg", "ankle push-off power (W/kg), adults "
                       "~2-3.5 (Bovi et al. 2011's mean curve: 3.27)"),
                      ("peak_hip_extension_moment_Nm_per_kg",
                       "peak hip extension moment (N m/kg), adults ~0.5-1.0 (Bovi et al. "
                       "2011's mean curve: 0.35)"),
                      ("stance_percent", "stance (% cycle), adults ~60"),
-                     ("min_toe_clearance_mm", "minimum toe clearance in swing (mm, median), "
-                      "adults 11.1 +- 5.7 (Schulz 2011), ~13 (Winter 1991)"),
+                     ("min_toe_clearance_mm", f"{MIN_TOE_CLEARANCE_LABEL}, adults "
+                      f"{mtc_mean:g} +- {mtc_sd:g} (Schulz 2011), ~13 (Winter 1991)"),
                      ("stride_length_m", "stride length (m)")):
         L.append(f"| {label} | - | " + " | ".join(f"{rows[n][1].scalars.get(k, math.nan):.2f}"
                                                    for n in rows) + " |")

@@ -90,6 +90,9 @@ def write_synthetic_run(d: Path, scenario: str, slope: float = 0.0, sol_gain: fl
         cols[f"{s}_hip_angle_deg"] = 25.0 * np.cos(2 * np.pi * ph)
         cols[f"{s}_knee_angle_deg"] = 30.0 * (1 - np.cos(2 * np.pi * ph)) / 2 + 5.0
         cols[f"{s}_ankle_angle_deg"] = 10.0 * np.sin(2 * np.pi * ph)
+        # the toe in swing: a peak after toe-off, a 15 mm low, a higher peak before contact
+        cols[f"{s}_toe_clearance_m"] = np.interp(ph, [0.0, 0.62, 0.68, 0.78, 0.95, 1.0],
+                                                 [0.0, 0.0, 0.03, 0.015, 0.05, 0.0])
         cols[f"{s}_exo_angle_deg"] = cols[f"{s}_hip_angle_deg"]
         for j in ("hip", "knee", "ankle"):
             cols[f"{s}_{j}_torque_Nm"] = 50.0 * np.sin(2 * np.pi * ph + len(j))
@@ -319,6 +322,12 @@ def test_report_compares_each_run_with_adults(synthetic, tmp_path):
     i = sec.index("cadence (steps/min)")
     row = sec[i:sec.index("</tr>", i)]
     assert "109.09 ok" in row and "109.09 (ok)" in row
+    i = sec.index("minimum toe clearance")
+    row = sec[i:sec.index("</tr>", i)]
+    # the mid-swing low of both runs (15 mm at a corner the 5-ms samples straddle), shown as a
+    # reference: not the swing's 0 at toe-off nor either peak
+    lows = [float(c.split("</td>")[0]) for c in row.split("<td>")[1:]]
+    assert len(lows) == 2 and all(abs(x - 15.0) < 0.5 for x in lows), lows
     for m in MUSCLES:
         assert f'<td class="l">{m}</td>' in sec
     assert "knee flexion (deg)" in sec and "fore-aft GRF" in sec

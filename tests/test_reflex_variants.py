@@ -501,3 +501,48 @@ def test_gh2010_vasti_late_runs_through_the_compiled_step():
             assert less[col][first] == load[col][first]
     others = [c for c in cols if not c.endswith("_FEM_excitation")]
     assert all(less[c][first] == load[c][first] for c in others)
+
+
+def test_gh2010_speed_lean_moves_the_stance_reference_with_the_speed():
+    # the stance trunk laws read q_UB - (ref + K_V_UB (v - v0_UB)); everything else, swing
+    # included, is gh2010_load_balance's, and a zero gain is that variant exactly
+    p = rf.Param
+    w = W0.copy()
+    w[[p.PHI0_SW, p.K_P_ILI_SW, p.K_P_HAM_SW]] = 0.3, 0.5, 0.8  # placement terms on too
+    ref = -0.105
+    hist = one_row(**{"r.load": 0.8, "l.load": 0.5, "q_UB": -0.11, "dq_UB": 0.05,
+                      "v_COM": 1.3, "r.l_ILI": 0.8, "l.l_ILI": 0.75, "r.F_GLU": 0.2,
+                      "l.F_GLU": 0.2})
+    assert rf.INITIAL_PARAMS["K_V_UB"] == 0.0
+    phase_pairs = [[a, b] for a in range(5) for b in (EARLY_STANCE, LATE_STANCE, EARLY_SWING)]
+    for ph in phase_pairs:
+        assert np.array_equal(excite(w, ph, hist, rf.VARIANT_GH2010_SPEED_LEAN, ref),
+                              excite(w, ph, hist, rf.VARIANT_GH2010_LOAD_BALANCE, ref))
+    w[p.K_V_UB], w[p.V0_UB] = 0.2, 1.0
+    moved = ref + 0.2 * (1.3 - 1.0)  # faster than v0_UB: a more upright reference
+    for ph in phase_pairs:
+        assert np.array_equal(excite(w, ph, hist, rf.VARIANT_GH2010_SPEED_LEAN, ref),
+                              excite(w, ph, hist, rf.VARIANT_GH2010_LOAD_BALANCE, moved))
+    # the check can fail: in stance the moved reference drives the hip extensors harder
+    lean = excite(w, [EARLY_STANCE, LATE_STANCE], hist, rf.VARIANT_GH2010_SPEED_LEAN, ref)
+    bal = excite(w, [EARLY_STANCE, LATE_STANCE], hist, rf.VARIANT_GH2010_LOAD_BALANCE, ref)
+    assert lean[rf.HAM] > bal[rf.HAM] and lean[rf.GLU] > bal[rf.GLU]
+    assert rf.variant_param_names("gh2010_speed_lean") == (
+        rf.PARAM_NAMES[:38] + ("K_V_UB", "v0_UB"))
+
+
+def test_gh2010_speed_lean_runs_through_the_compiled_step():
+    # the scenario key reaches the kernel: a zero gain walks as gh2010_load_balance bit for bit,
+    # a nonzero one changes the stance hip muscles' drive from the first control step
+    model = exogait.load_model()
+    runs = {}
+    for name, variant, k in (("load", "gh2010_load_balance", 0.0),
+                             ("zero", "gh2010_speed_lean", 0.0),
+                             ("lean", "gh2010_speed_lean", 0.3)):
+        scen = exogait.load_scenario("flat-1.0", {"controller.variant": variant})
+        w, _ = exogait.load_params("flat-1.0", scen)
+        w[rf.Param.K_V_UB] = k
+        runs[name] = exogait.simulate(model, scen, w, duration=0.8).timeseries
+    cols = [c for c in runs["load"] if c.endswith("_excitation")]
+    assert all(np.array_equal(runs["load"][c], runs["zero"][c]) for c in cols)
+    assert not np.array_equal(runs["load"]["r_HAM_excitation"], runs["lean"]["r_HAM_excitation"])

@@ -189,6 +189,11 @@ TARGETS: dict[str, tuple[float | None, float | None]] = {
     "saturated_percent_of_cycle": (None, 1.0),
     "cadence_steps_per_min": (95.0, 115.0),
 }
+#: adults' minimum toe clearance on an even floor, mm: mean and SD (Schulz 2011, J Biomech
+#: 44:1277; about 13 mm in Winter 1991); a reference shown beside ``min_toe_clearance_mm``,
+#: not a target
+ADULT_MIN_TOE_CLEARANCE_MM = (11.1, 5.7)
+MIN_TOE_CLEARANCE_LABEL = "minimum toe clearance in swing (mm, median over the cycles)"
 #: what each target scalar (and the GRF trough check of :func:`verdicts`) is, with its unit
 TARGET_LABELS: dict[str, str] = {
     "trunk_lean_mean_deg": "trunk lean, mean (deg)",

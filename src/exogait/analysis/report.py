@@ -40,9 +40,11 @@ from exogait.analysis.figures import (
     write_atomic,
 )
 from exogait.analysis.human import (
+    ADULT_MIN_TOE_CLEARANCE_MM,
     CURVE_LABELS,
     EMG_AGREE_SHARE,
     KINETIC_RMS_SHARE,
+    MIN_TOE_CLEARANCE_LABEL,
     RMS_TARGET_DEG,
     TARGET_LABELS,
     GaitMeasures,
@@ -297,6 +299,12 @@ def _adults_section(runs: list[Run], colours: list[str]) -> str:
     rows = [[_esc(label), _esc(target_band(k))] + [
         f"{_value_text(k, v[k][0])} {verdict_word(v[k][1], lv)}" if v else "-"
         for v, lv in zip(ver, level, strict=True)] for k, label in TARGET_LABELS.items()]
+    mtc_mean, mtc_sd = ADULT_MIN_TOE_CLEARANCE_MM
+    rows.append([_esc(MIN_TOE_CLEARANCE_LABEL),
+                 f"adults {mtc_mean:g} &plusmn; {mtc_sd:g} (Schulz 2011; a reference)"] + [
+        f"{g.scalars['min_toe_clearance_mm']:.1f}"
+        if g and math.isfinite(g.scalars.get("min_toe_clearance_mm", math.nan)) else "-"
+        for g in ms])
     errs = [curve_verdicts(g) if g else None for g in ms]
     curves = [[_esc(f"{label} ({unit})")] + [
         f"{curve_text(*e[k][:2])} {verdict_word(e[k][2], lv)}" if e else "-"

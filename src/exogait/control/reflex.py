@@ -82,7 +82,9 @@ GLU and ILI multiplied by the leg's load (``gh2010_load_balance``, D59; the load
 the hip delay), and that with a response of the stance hip extensors and the swing ILI to the
 centre of mass' forward speed once it leaves a dead band (``gh2010_speed_trigger``, D67; the
 speed is read with the hip delay), and ``gh2010_load_balance`` with the vasti's own constant in
-late stance (``gh2010_vasti_late``, D68).
+late stance (``gh2010_vasti_late``, D68), and ``gh2010_load_balance`` with the stance trunk
+reference moved with the centre of mass' forward speed (``gh2010_speed_lean``, D70; the speed
+is read with the hip delay).
 
 The gait phases themselves are used without delay.
 """
@@ -213,8 +215,19 @@ TRIGGER_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
 VASTI_LATE_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
     ("dC_LS_FEM", "1 (excitation, added to C1_FEM in late stance)", 0.0, -1.0, 1.0),
 )
+#: Parameters of the ``gh2010_speed_lean`` variant (decisions.md D70): the stance trunk
+#: reference moved with the forward speed of the centre of mass,
+#: ``q_ref = stance_reference + K_V_UB (v - v0_UB)``, so that a walk faster than ``v0_UB`` is
+#: held more upright (with ``K_V_UB > 0``; the search picks the sign) and one slower leans on.
+#: Zero gain (the initial value) is ``gh2010_load_balance`` exactly.
+SPEED_LEAN_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
+    ("K_V_UB", "rad s/m (stance trunk reference per m/s, + = more upright when faster)", 0.0,
+     -1.0, 1.0),
+    ("v0_UB", "m/s (speed at which the reference is the fixed one)", 1.0, 0.0, 2.5),
+)
 PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS,
-                    SOL_LENGTH_PARAMETERS, TRIGGER_PARAMETERS, VASTI_LATE_PARAMETERS)
+                    SOL_LENGTH_PARAMETERS, TRIGGER_PARAMETERS, VASTI_LATE_PARAMETERS,
+                    SPEED_LEAN_PARAMETERS)
 """The parameter tables in ``w`` order: the paper's, then each later variant's own."""
 ALL_PARAMETERS = tuple(row for table in PARAMETER_TABLES for row in table)
 N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
@@ -224,7 +237,8 @@ PARAM_NAMES: tuple[str, ...] = tuple(r[0] for r in ALL_PARAMETERS)
 placement variants' (:data:`PLACEMENT_PARAMETERS`), then the push-off variant's
 (:data:`PUSHOFF_PARAMETERS`), then the soleus stretch reflex's (:data:`SOL_LENGTH_PARAMETERS`),
 then the speed trigger's (:data:`TRIGGER_PARAMETERS`), then the late-stance vasti constant's
-(:data:`VASTI_LATE_PARAMETERS`)."""
+(:data:`VASTI_LATE_PARAMETERS`), then the speed-dependent trunk reference's
+(:data:`SPEED_LEAN_PARAMETERS`)."""
 N_PARAMS = len(ALL_PARAMETERS)
 PARAM_UNITS: dict[str, str] = {r[0]: r[1] for r in ALL_PARAMETERS}
 """Unit of each parameter (``1`` = dimensionless)."""
@@ -323,6 +337,7 @@ VARIANT_GH2010_SOL_LENGTH = 6
 VARIANT_GH2010_LOAD_BALANCE = 7
 VARIANT_GH2010_SPEED_TRIGGER = 8
 VARIANT_GH2010_VASTI_LATE = 9
+VARIANT_GH2010_SPEED_LEAN = 10
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
             "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
@@ -330,7 +345,8 @@ VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_sol_length": VARIANT_GH2010_SOL_LENGTH,
             "gh2010_load_balance": VARIANT_GH2010_LOAD_BALANCE,
             "gh2010_speed_trigger": VARIANT_GH2010_SPEED_TRIGGER,
-            "gh2010_vasti_late": VARIANT_GH2010_VASTI_LATE}
+            "gh2010_vasti_late": VARIANT_GH2010_VASTI_LATE,
+            "gh2010_speed_lean": VARIANT_GH2010_SPEED_LEAN}
 
 # The vasti's force-feedback switch xi (``excitations``' ``fem_switch``; decisions.md D65).
 FEM_SWITCH_PAPER = 0
@@ -361,7 +377,8 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         table for ``gh2010_pushoff``; those 38 and the soleus stretch table for
         ``gh2010_sol_length``; the 38 for ``gh2010_load_balance``, which has no parameters of
         its own; those 38 and the trigger table for ``gh2010_speed_trigger``; those 38 and the
-        late-stance vasti constant for ``gh2010_vasti_late``.
+        late-stance vasti constant for ``gh2010_vasti_late``; those 38 and the speed-dependent
+        trunk reference's two for ``gh2010_speed_lean``.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
@@ -373,6 +390,8 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in TRIGGER_PARAMETERS)
     if VARIANTS[variant] == VARIANT_GH2010_VASTI_LATE:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in VASTI_LATE_PARAMETERS)
+    if VARIANTS[variant] == VARIANT_GH2010_SPEED_LEAN:
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in SPEED_LEAN_PARAMETERS)
     if VARIANTS[variant] in (VARIANT_GH2010_PLUS_PLACEMENT, VARIANT_GH2010_LOAD_BALANCE):
         return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
@@ -421,7 +440,8 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
     d : Mapping[str, float]
         The paper's 29 names (:data:`PAPER_PARAM_NAMES`), each with a finite number, and any of
         the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`,
-        :data:`SOL_LENGTH_PARAMETERS`, :data:`TRIGGER_PARAMETERS`); one of
+        :data:`SOL_LENGTH_PARAMETERS`, :data:`TRIGGER_PARAMETERS`,
+        :data:`VASTI_LATE_PARAMETERS`, :data:`SPEED_LEAN_PARAMETERS`); one of
         those left out takes its initial value, so a parameter set of the other variants reads
         unchanged.
 
@@ -460,13 +480,14 @@ COMPLETABLE_LENGTHS: tuple[int, ...] = tuple(
 parameters (38, the records before the push-off variant), with the push-off parameters (40, the
 records before the soleus stretch reflex), with the soleus stretch reflex's (42, the records
 before the speed trigger), with the speed trigger's (46, the records before the late-stance
-vasti constant), and all of them."""
+vasti constant), with the late-stance vasti constant (47, the records before the speed-dependent
+trunk reference), and all of them."""
 
 
 def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """A ``w`` vector of the first 29, 38, 40, 42 or 46 parameters (:data:`COMPLETABLE_LENGTHS`)
-    extended with the later tables' initial values (a vector of all :data:`N_PARAMS` is
-    returned as a copy)."""
+    """A ``w`` vector of the first 29, 38, 40, 42, 46 or 47 parameters
+    (:data:`COMPLETABLE_LENGTHS`) extended with the later tables' initial values (a vector of all
+    :data:`N_PARAMS` is returned as a copy)."""
     w = np.asarray(w, dtype=np.float64)
     if w.ndim != 1 or w.shape[0] not in COMPLETABLE_LENGTHS:
         raise ValueError(f"expected {', '.join(map(str, COMPLETABLE_LENGTHS))} reflex "
@@ -475,8 +496,8 @@ def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
-    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38, 40, 42
-    or 46 is extended by :func:`complete_params`) to a name -> value dict."""
+    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38, 40, 42,
+    46 or 47 is extended by :func:`complete_params`) to a name -> value dict."""
     w = complete_params(w)
     return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}
 
@@ -664,8 +685,11 @@ def excitations(
         (D67). :data:`VARIANT_GH2010_VASTI_LATE` (9): as 7, with the vasti's constant in late
         stance ``C1_FEM + dC_LS_FEM`` (early stance keeps ``C1_FEM``), so that the constant that
         pre-activates the vasti for the landing need not hold them on through mid-stance (D68).
+        :data:`VARIANT_GH2010_SPEED_LEAN` (10): as 7, with the stance trunk reference
+        ``stance_reference + K_V_UB (v - v0_UB)`` (``v``: sensor ``S_V_COM``, read with the hip
+        delay), the trunk held more upright when the walk is faster than ``v0_UB`` (D70).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 9.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 10.
     fem_switch : int
         :data:`FEM_SWITCH_PAPER` (0, default): eq. (5), the FEM force feedback is off while the
         knee is nearly straight (flexion below ``q_knee_threshold``) *and* extending.
@@ -707,10 +731,14 @@ def excitations(
     dev = q_ub - q0
     # the stance trunk laws' deviation (the same as dev in the paper's controller)
     dev_st = dev if variant == VARIANT_PAPER else q_ub - stance_reference
+    if variant == VARIANT_GH2010_SPEED_LEAN:
+        # variant 10: the stance reference moved with the body's speed (D70)
+        dev_st = q_ub - (stance_reference
+                         + w[Param.K_V_UB] * (hist[rh, S_V_COM] - w[Param.V0_UB]))
     # variant 7: the stance trunk feedback scaled by the leg's load (D59); the other variants
     # keep their own expressions, so that their results stay bit for bit
     scaled = (variant == VARIANT_GH2010_LOAD_BALANCE or variant == VARIANT_GH2010_SPEED_TRIGGER
-              or variant == VARIANT_GH2010_VASTI_LATE)
+              or variant == VARIANT_GH2010_VASTI_LATE or variant == VARIANT_GH2010_SPEED_LEAN)
     # variant 8: the speed error outside the dead band (D67); zero for the other variants
     trigger = variant == VARIANT_GH2010_SPEED_TRIGGER
     e_tr = 0.0
@@ -784,7 +812,7 @@ def excitations(
 
         # Swing-leg placement (variant 3): drive the leg toward the target angle, the stance
         # leg's centre-of-mass offset and the body's speed setting where the foot lands.
-        # Variant 3 uses these terms as its swing laws; variants 4-8 add them to gh2010's
+        # Variant 3 uses these terms as its swing laws; variants 4-10 add them to gh2010's
         # (zero gains: gh2010 exactly). They are zero outside swing and for variants 0-2.
         p_ham = 0.0
         p_glu = 0.0

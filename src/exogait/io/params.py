@@ -5,8 +5,9 @@ Format: one ``name = value`` per line, in any order; ``#`` starts a comment (who
 the value); blank lines are ignored. Every one of the paper's 29 names
 (:data:`exogait.control.reflex.PAPER_PARAM_NAMES`) must appear exactly once, with a finite
 number; the placement variants' 9, the ``gh2010_pushoff`` variant's 2, the
-``gh2010_sol_length`` variant's 2, the ``gh2010_speed_trigger`` variant's 4 and the
-``gh2010_vasti_late`` variant's 1 may appear (at most once each) and take their initial
+``gh2010_sol_length`` variant's 2, the ``gh2010_speed_trigger`` variant's 4, the
+``gh2010_vasti_late`` variant's 1 and the ``gh2010_speed_lean`` variant's 2 may appear (at most
+once each) and take their initial
 values when left out, so the parameter files of the other variants stay as they are.
 Angles are in rad in the reference (OpenSim) convention; see :mod:`exogait.control.reflex`.
 
@@ -45,12 +46,12 @@ Initial values: Geyer & Herr (2010) as in SCONE's ControllerGH2010 (decisions.md
 
 Format: one 'name = value' per line; '#' starts a comment. All 29 names are required
 (the placement variants' 9, the gh2010_pushoff variant's 2, the gh2010_sol_length
-variant's 2, the gh2010_speed_trigger variant's 4 and the gh2010_vasti_late variant's 1 more
-are optional: initial values when left out).
+variant's 2, the gh2010_speed_trigger variant's 4, the gh2010_vasti_late variant's 1 and the
+gh2010_speed_lean variant's 2 more are optional: initial values when left out).
 Units: SI. Gains K_L*, K_F* and constants C* are dimensionless (normalized lengths
 l_M/l_opt and forces F_T/F_opt; excitations in [0, 1]); K_q* in 1/rad; K_dq* in s/rad;
 l0_* are normalized fiber lengths l_M/l_opt. All gains are positive (the speed trigger's
-K_*_TR excepted: signed, decisions.md D67); the equations carry signs.
+K_*_TR and K_V_UB excepted: signed, decisions.md D67, D70); the equations carry signs.
 
 Angle conventions (reference/OpenSim model):
   q0_UB            reference upper-body angle = pelvis_tilt, rad; positive = trunk leaning

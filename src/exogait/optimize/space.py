@@ -4,7 +4,8 @@ CMA-ES searches x with w_i = w0_i + s_i * x_i over the parameters the scenario's
 variant reads (:func:`active_indices`: the paper's 29; the ``gh2010_placement`` variant's 29;
 38 for ``gh2010_plus_placement`` and ``gh2010_load_balance``; those and their own 2 for
 ``gh2010_pushoff`` and for ``gh2010_sol_length``; the 38 and its own 4 for
-``gh2010_speed_trigger``; the 38 and its own 1 for ``gh2010_vasti_late``; the rest keep
+``gh2010_speed_trigger``; the 38 and its own 1 for ``gh2010_vasti_late``; the 38 and its own
+2 for ``gh2010_speed_lean``; the rest keep
 their values w0), where w0 are the initial parameters and s_i = max(|w0_i|, 0.05): a step
 of sigma = 0.01 (the paper's) is a 1 % change of each nonzero parameter, and of 0.0005 for a
 parameter that starts at zero (as the push-off constants do). Bounds: ``PARAM_BOUNDS``, from the
