@@ -546,3 +546,33 @@ def test_gh2010_speed_lean_runs_through_the_compiled_step():
     cols = [c for c in runs["load"] if c.endswith("_excitation")]
     assert all(np.array_equal(runs["load"][c], runs["zero"][c]) for c in cols)
     assert not np.array_equal(runs["load"]["r_HAM_excitation"], runs["lean"]["r_HAM_excitation"])
+
+
+def test_gh2010_speed_lean_vasti_is_both_laws():
+    # with a zero vasti offset it is gh2010_speed_lean, with a zero gain gh2010_vasti_late,
+    # bit for bit; with both set, each muscle follows the law that moves it
+    p = rf.Param
+    ref = -0.105
+    hist = one_row(**{"r.load": 0.8, "l.load": 0.5, "q_UB": -0.11, "dq_UB": 0.05,
+                      "v_COM": 1.3, "r.F_FEM": 0.4, "l.F_FEM": 0.4, "r.q_knee": -0.3,
+                      "l.q_knee": -0.3, "r.l_ILI": 0.8, "l.l_ILI": 0.75})
+    both = rf.VARIANT_GH2010_SPEED_LEAN_VASTI
+    phase_pairs = [[a, b] for a in range(5) for b in (EARLY_STANCE, LATE_STANCE, EARLY_SWING)]
+    lean = W0.copy()
+    lean[p.K_V_UB], lean[p.V0_UB] = -0.1, 1.0
+    vasti = W0.copy()
+    vasti[p.DC_LS_FEM] = -0.05
+    for ph in phase_pairs:
+        assert np.array_equal(excite(lean, ph, hist, both, ref),
+                              excite(lean, ph, hist, rf.VARIANT_GH2010_SPEED_LEAN, ref))
+        assert np.array_equal(excite(vasti, ph, hist, both, ref),
+                              excite(vasti, ph, hist, rf.VARIANT_GH2010_VASTI_LATE, ref))
+    w = lean.copy()
+    w[p.DC_LS_FEM] = -0.05
+    got = excite(w, [LATE_STANCE, EARLY_STANCE], hist, both, ref)
+    a = excite(w, [LATE_STANCE, EARLY_STANCE], hist, rf.VARIANT_GH2010_SPEED_LEAN, ref)
+    b = excite(w, [LATE_STANCE, EARLY_STANCE], hist, rf.VARIANT_GH2010_VASTI_LATE, ref)
+    assert got[rf.FEM] == b[rf.FEM] != a[rf.FEM]  # the vasti: the late-stance constant
+    assert got[rf.HAM] == a[rf.HAM] != b[rf.HAM]  # the hamstrings: the moved reference
+    assert rf.variant_param_names("gh2010_speed_lean_vasti") == (
+        rf.PARAM_NAMES[:38] + ("dC_LS_FEM", "K_V_UB", "v0_UB"))

@@ -88,7 +88,7 @@ class Scenario:
     #: reflex-law variant: a key of control/reflex.py ``VARIANTS`` ("paper", "gh2010",
     #: "gh2010_swing", "gh2010_placement", "gh2010_plus_placement", "gh2010_pushoff",
     #: "gh2010_sol_length", "gh2010_load_balance", "gh2010_speed_trigger",
-    #: "gh2010_vasti_late", "gh2010_speed_lean"; ``excitations``)
+    #: "gh2010_vasti_late", "gh2010_speed_lean", "gh2010_speed_lean_vasti"; ``excitations``)
     reflex_variant: str = "paper"
     #: stance trunk reference of the gh2010 variant, rad (pelvis_tilt convention)
     stance_trunk_reference: float = -0.105

@@ -84,7 +84,8 @@ centre of mass' forward speed once it leaves a dead band (``gh2010_speed_trigger
 speed is read with the hip delay), and ``gh2010_load_balance`` with the vasti's own constant in
 late stance (``gh2010_vasti_late``, D68), and ``gh2010_load_balance`` with the stance trunk
 reference moved with the centre of mass' forward speed (``gh2010_speed_lean``, D70; the speed
-is read with the hip delay).
+is read with the hip delay), and that with the vasti's late-stance constant of
+``gh2010_vasti_late`` too (``gh2010_speed_lean_vasti``, D70).
 
 The gait phases themselves are used without delay.
 """
@@ -338,6 +339,7 @@ VARIANT_GH2010_LOAD_BALANCE = 7
 VARIANT_GH2010_SPEED_TRIGGER = 8
 VARIANT_GH2010_VASTI_LATE = 9
 VARIANT_GH2010_SPEED_LEAN = 10
+VARIANT_GH2010_SPEED_LEAN_VASTI = 11
 VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_swing": VARIANT_GH2010_SWING, "gh2010_placement": VARIANT_GH2010_PLACEMENT,
             "gh2010_plus_placement": VARIANT_GH2010_PLUS_PLACEMENT,
@@ -346,7 +348,8 @@ VARIANTS = {"paper": VARIANT_PAPER, "gh2010": VARIANT_GH2010,
             "gh2010_load_balance": VARIANT_GH2010_LOAD_BALANCE,
             "gh2010_speed_trigger": VARIANT_GH2010_SPEED_TRIGGER,
             "gh2010_vasti_late": VARIANT_GH2010_VASTI_LATE,
-            "gh2010_speed_lean": VARIANT_GH2010_SPEED_LEAN}
+            "gh2010_speed_lean": VARIANT_GH2010_SPEED_LEAN,
+            "gh2010_speed_lean_vasti": VARIANT_GH2010_SPEED_LEAN_VASTI}
 
 # The vasti's force-feedback switch xi (``excitations``' ``fem_switch``; decisions.md D65).
 FEM_SWITCH_PAPER = 0
@@ -378,7 +381,8 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         ``gh2010_sol_length``; the 38 for ``gh2010_load_balance``, which has no parameters of
         its own; those 38 and the trigger table for ``gh2010_speed_trigger``; those 38 and the
         late-stance vasti constant for ``gh2010_vasti_late``; those 38 and the speed-dependent
-        trunk reference's two for ``gh2010_speed_lean``.
+        trunk reference's two for ``gh2010_speed_lean``; those 38, the vasti constant and the
+        two for ``gh2010_speed_lean_vasti``.
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown controller variant {variant!r}")
@@ -392,6 +396,9 @@ def variant_param_names(variant: str) -> tuple[str, ...]:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in VASTI_LATE_PARAMETERS)
     if VARIANTS[variant] == VARIANT_GH2010_SPEED_LEAN:
         return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(r[0] for r in SPEED_LEAN_PARAMETERS)
+    if VARIANTS[variant] == VARIANT_GH2010_SPEED_LEAN_VASTI:
+        return PARAM_NAMES[:N_PLACEMENT_PARAMS] + tuple(
+            r[0] for r in VASTI_LATE_PARAMETERS + SPEED_LEAN_PARAMETERS)
     if VARIANTS[variant] in (VARIANT_GH2010_PLUS_PLACEMENT, VARIANT_GH2010_LOAD_BALANCE):
         return PARAM_NAMES[:N_PLACEMENT_PARAMS]
     if VARIANTS[variant] != VARIANT_GH2010_PLACEMENT:
@@ -688,8 +695,10 @@ def excitations(
         :data:`VARIANT_GH2010_SPEED_LEAN` (10): as 7, with the stance trunk reference
         ``stance_reference + K_V_UB (v - v0_UB)`` (``v``: sensor ``S_V_COM``, read with the hip
         delay), the trunk held more upright when the walk is faster than ``v0_UB`` (D70).
+        :data:`VARIANT_GH2010_SPEED_LEAN_VASTI` (11): 10 and 9 together, the moved stance
+        reference and the vasti's late-stance constant (D70).
     stance_reference : float
-        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 10.
+        Stance trunk reference, rad (pelvis_tilt convention), for ``variant`` 1 to 11.
     fem_switch : int
         :data:`FEM_SWITCH_PAPER` (0, default): eq. (5), the FEM force feedback is off while the
         knee is nearly straight (flexion below ``q_knee_threshold``) *and* extending.
@@ -731,14 +740,15 @@ def excitations(
     dev = q_ub - q0
     # the stance trunk laws' deviation (the same as dev in the paper's controller)
     dev_st = dev if variant == VARIANT_PAPER else q_ub - stance_reference
-    if variant == VARIANT_GH2010_SPEED_LEAN:
-        # variant 10: the stance reference moved with the body's speed (D70)
+    speed_lean = variant == VARIANT_GH2010_SPEED_LEAN or variant == VARIANT_GH2010_SPEED_LEAN_VASTI
+    if speed_lean:
+        # variants 10, 11: the stance reference moved with the body's speed (D70)
         dev_st = q_ub - (stance_reference
                          + w[Param.K_V_UB] * (hist[rh, S_V_COM] - w[Param.V0_UB]))
     # variant 7: the stance trunk feedback scaled by the leg's load (D59); the other variants
     # keep their own expressions, so that their results stay bit for bit
     scaled = (variant == VARIANT_GH2010_LOAD_BALANCE or variant == VARIANT_GH2010_SPEED_TRIGGER
-              or variant == VARIANT_GH2010_VASTI_LATE or variant == VARIANT_GH2010_SPEED_LEAN)
+              or variant == VARIANT_GH2010_VASTI_LATE or speed_lean)
     # variant 8: the speed error outside the dead band (D67); zero for the other variants
     trigger = variant == VARIANT_GH2010_SPEED_TRIGGER
     e_tr = 0.0
@@ -802,8 +812,9 @@ def excitations(
                 xi = 1.0
             k_f = w[Param.K_F1_FEM] if ph == 0 else w[Param.K_F2_FEM]
             c1 = w[Param.C1_FEM]
-            if variant == VARIANT_GH2010_VASTI_LATE and ph == 1:
-                c1 += w[Param.DC_LS_FEM]  # variant 9: late stance's own constant (D68)
+            if ph == 1 and (variant == VARIANT_GH2010_VASTI_LATE
+                            or variant == VARIANT_GH2010_SPEED_LEAN_VASTI):
+                c1 += w[Param.DC_LS_FEM]  # variants 9, 11: late stance's own constant (D68)
             if xi == 0.0 and fem_switch == FEM_SWITCH_ANGLE_ALL:
                 c1 = 0.0
             u_fem = _pos(c1 + xi * k_f * f_fem)
@@ -812,7 +823,7 @@ def excitations(
 
         # Swing-leg placement (variant 3): drive the leg toward the target angle, the stance
         # leg's centre-of-mass offset and the body's speed setting where the foot lands.
-        # Variant 3 uses these terms as its swing laws; variants 4-10 add them to gh2010's
+        # Variant 3 uses these terms as its swing laws; variants 4-11 add them to gh2010's
         # (zero gains: gh2010 exactly). They are zero outside swing and for variants 0-2.
         p_ham = 0.0
         p_glu = 0.0

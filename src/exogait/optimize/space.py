@@ -5,9 +5,9 @@ variant reads (:func:`active_indices`: the paper's 29; the ``gh2010_placement`` 
 38 for ``gh2010_plus_placement`` and ``gh2010_load_balance``; those and their own 2 for
 ``gh2010_pushoff`` and for ``gh2010_sol_length``; the 38 and its own 4 for
 ``gh2010_speed_trigger``; the 38 and its own 1 for ``gh2010_vasti_late``; the 38 and its own
-2 for ``gh2010_speed_lean``; the rest keep
-their values w0), where w0 are the initial parameters and s_i = max(|w0_i|, 0.05): a step
-of sigma = 0.01 (the paper's) is a 1 % change of each nonzero parameter, and of 0.0005 for a
+2 for ``gh2010_speed_lean``; the 38 and those 1 and 2 for ``gh2010_speed_lean_vasti``; the
+rest keep their values w0), where w0 are the initial parameters and s_i = max(|w0_i|, 0.05):
+a step of sigma = 0.01 (the paper's) is a 1 % change of each nonzero parameter, and of 0.0005 for a
 parameter that starts at zero (as the push-off constants do). Bounds: ``PARAM_BOUNDS``, from the
 parameter table in control/reflex.py (the ranges of SCONE's Geyer-Herr controller, with the
 paper's sign convention: the equations carry the signs, so gains are >= 0; the later
