@@ -218,8 +218,9 @@ VASTI_LATE_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
 )
 #: Parameters of the ``gh2010_speed_lean`` variant (decisions.md D70): the stance trunk
 #: reference moved with the forward speed of the centre of mass,
-#: ``q_ref = stance_reference + K_V_UB (v - v0_UB)``, so that a walk faster than ``v0_UB`` is
-#: held more upright (with ``K_V_UB > 0``; the search picks the sign) and one slower leans on.
+#: ``q_ref = stance_reference + K_V_UB (v - v0_UB)``: with ``K_V_UB > 0`` a walk faster than
+#: ``v0_UB`` is held more upright, with ``K_V_UB < 0`` one slower is (and its hip extensors
+#: driven harder); the search picks the sign.
 #: Zero gain (the initial value) is ``gh2010_load_balance`` exactly.
 SPEED_LEAN_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
     ("K_V_UB", "rad s/m (stance trunk reference per m/s, + = more upright when faster)", 0.0,
@@ -694,7 +695,8 @@ def excitations(
         pre-activates the vasti for the landing need not hold them on through mid-stance (D68).
         :data:`VARIANT_GH2010_SPEED_LEAN` (10): as 7, with the stance trunk reference
         ``stance_reference + K_V_UB (v - v0_UB)`` (``v``: sensor ``S_V_COM``, read with the hip
-        delay), the trunk held more upright when the walk is faster than ``v0_UB`` (D70).
+        delay): with ``K_V_UB > 0`` the trunk is held more upright when the walk is faster than
+        ``v0_UB``, with ``K_V_UB < 0`` (the sign the searches kept) when it is slower (D70).
         :data:`VARIANT_GH2010_SPEED_LEAN_VASTI` (11): 10 and 9 together, the moved stance
         reference and the vasti's late-stance constant (D70).
     stance_reference : float
