@@ -19,7 +19,7 @@ import argparse
 import math
 from pathlib import Path
 
-from screening import changed_sets, record_best
+from screening import add_change_arguments, changed_sets, record_best
 
 import exogait
 
@@ -29,9 +29,7 @@ OFFSETS_PERCENT = (3.0, 0.0, -3.0)
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
-    ap.add_argument("--rel", type=float, default=0.0025, help="step, in search-space units")
-    ap.add_argument("--n", type=int, default=16, help="changed gaits per folder")
-    ap.add_argument("--seed", type=int, default=11)
+    add_change_arguments(ap, rel=0.0025)
     ap.add_argument("--noise", type=float, default=0.0, help="motor noise sd instead of changes")
     a = ap.parse_args()
     model = exogait.load_model()

@@ -25,7 +25,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from screening import changed_sets, record_best
+from screening import add_change_arguments, changed_sets, record_best
 
 import exogait
 from exogait.core.model import DT_CONTROL
@@ -93,9 +93,7 @@ def trace(model, folder: Path, offset: float) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
-    ap.add_argument("--rel", type=float, default=0.01, help="step, in search-space units")
-    ap.add_argument("--n", type=int, default=16, help="changed gaits per folder")
-    ap.add_argument("--seed", type=int, default=11)
+    add_change_arguments(ap, rel=0.01)
     ap.add_argument("--offset", type=float, default=3.0,
                     help="slope offset, %% (0: the carry-over alone, a check)")
     ap.add_argument("--trace", action="store_true", help="the unchanged gait's speed only")

@@ -21,7 +21,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from screening import changed_sets, record_best
+from screening import add_change_arguments, changed_sets, record_best
 
 import exogait
 from exogait.control.phases import EARLY_SWING
@@ -57,9 +57,7 @@ def first_passes(model, scen, w, n_passes: int = N_PASSES) -> list[float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+")
-    ap.add_argument("--rel", type=float, default=0.01, help="step, in search-space units")
-    ap.add_argument("--n", type=int, default=16, help="changed gaits per folder")
-    ap.add_argument("--seed", type=int, default=11)
+    add_change_arguments(ap, rel=0.01)
     ap.add_argument("--passes", type=int, default=N_PASSES, help="passes read per run")
     a = ap.parse_args()
     model = exogait.load_model()

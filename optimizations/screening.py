@@ -122,3 +122,11 @@ def changed_sets(w0: np.ndarray, variant: str, rel: float, n: int, seed: int) ->
         w[active] += scales(w0)[active] * rel * rng.standard_normal(len(active))
         out.append(w)
     return out
+
+
+def add_change_arguments(ap, rel: float) -> None:
+    """The options of a draw of changed gaits (:func:`changed_sets`) on an argparse parser:
+    ``--rel`` (default ``rel``), ``--n`` (16) and ``--seed`` (11)."""
+    ap.add_argument("--rel", type=float, default=rel, help="step, in search-space units")
+    ap.add_argument("--n", type=int, default=16, help="changed gaits per folder")
+    ap.add_argument("--seed", type=int, default=11)

@@ -17,6 +17,7 @@ from exogait.core.layout import (
     Quantity,
     Status,
 )
+from exogait.dynamics.skeleton import body_point
 from exogait.errors import ExogaitError
 from exogait.optimize.objective import evaluate_summary
 from exogait.optimize.objectives import (
@@ -210,20 +211,29 @@ def test_swing_clearance_measure(model, scenario):
 
 
 def test_recorded_clearance_is_each_spheres_height_above_the_plane(model):
-    # on a slope, so that the height is the plane's normal distance, not the world's y
+    # each sphere's centre from its segment's pose (body_point, not the contact code's own
+    # trig_point), its distance along the sloped plane's normal, less its radius; on a slope,
+    # so that the height is the plane's normal distance, not the world's y
     scen = exogait.load_scenario("flat-1.0", {"slope_percent": 3.0})
+    nx, ny = -math.sin(scen.slope), math.cos(scen.slope)
     n = 300
     sim = Simulation(model, scen, record=n + 1)
     m, d = sim.model, sim.data
+    P, W = m.phys, d.work
     heights = []
     for _ in range(n):
         assert core_step.step1(m, d) == Status.RUNNING
-        heights.append(-d.work.grf[:, Grf.DEPTH].copy())
+        row = []
+        for i in range(P.sphere_seg.shape[0]):  # right heel, right toe, left heel, left toe
+            cx, cy = body_point(P.sphere_seg[i], P.sphere_center[i, 0], P.sphere_center[i, 1],
+                                W.theta, W.origin)
+            row.append(nx * cx + ny * cy - P.sphere_radius[i])
+        heights.append(row)
         assert core_step.step2(m, d) == Status.RUNNING
     heights = np.array(heights)
     cols = [f"{s}_{sph}_clearance_m" for s in ("r", "l") for sph in ("heel", "toe")]
     rec = np.column_stack([d.rec[:n, sim.columns.index(c)] for c in cols])
-    assert np.array_equal(rec, heights)
+    np.testing.assert_allclose(rec, heights, rtol=0.0, atol=1e-12)
     assert rec.min() < 0.0 < rec.max()  # pressed into the ground and in the air both seen
 
 

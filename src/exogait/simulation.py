@@ -208,8 +208,8 @@ class Simulation:
     model : Model
     scenario : Scenario
     params : ndarray or mapping, optional
-        Reflex parameters (all of ``PARAM_NAMES``, the first 29, 38, 40, 42 or 46, or name ->
-        value); the scenario's set when omitted.
+        Reflex parameters (all of ``PARAM_NAMES``, a shorter vector of one of the lengths
+        ``reflex.COMPLETABLE_LENGTHS``, or name -> value); the scenario's set when omitted.
     mode : {"fast", "paper"}
     muscle_control : {"reflex", "external"}
         ``external``: write ``excitation`` yourself before each :meth:`step`.
@@ -417,9 +417,9 @@ def simulate(model: Model, scenario: Scenario, params: np.ndarray | None = None,
     scenario : Scenario
         From :func:`exogait.load_scenario`.
     params : ndarray, optional
-        The reflex parameters (``exogait.control.reflex.PARAM_NAMES`` order; a vector of the
-        first 29, 38, 40, 42 or 46 is extended with the later tables' initial values); the
-        scenario's parameter set when omitted.
+        The reflex parameters (``exogait.control.reflex.PARAM_NAMES`` order; a shorter vector
+        of one of the lengths ``COMPLETABLE_LENGTHS`` is extended with the later tables'
+        initial values); the scenario's parameter set when omitted.
     duration : float, optional
         Simulated time, s (default: the scenario's).
     mode : {"fast", "paper"}

@@ -741,12 +741,12 @@ def excitations(
     dq_ub = hist[rh, S_DQ_UB]
     dev = q_ub - q0
     # the stance trunk laws' deviation (the same as dev in the paper's controller)
-    dev_st = dev if variant == VARIANT_PAPER else q_ub - stance_reference
     speed_lean = variant == VARIANT_GH2010_SPEED_LEAN or variant == VARIANT_GH2010_SPEED_LEAN_VASTI
+    ref_st = stance_reference
     if speed_lean:
         # variants 10, 11: the stance reference moved with the body's speed (D70)
-        dev_st = q_ub - (stance_reference
-                         + w[Param.K_V_UB] * (hist[rh, S_V_COM] - w[Param.V0_UB]))
+        ref_st += w[Param.K_V_UB] * (hist[rh, S_V_COM] - w[Param.V0_UB])
+    dev_st = dev if variant == VARIANT_PAPER else q_ub - ref_st
     # variant 7: the stance trunk feedback scaled by the leg's load (D59); the other variants
     # keep their own expressions, so that their results stay bit for bit
     scaled = (variant == VARIANT_GH2010_LOAD_BALANCE or variant == VARIANT_GH2010_SPEED_TRIGGER

@@ -77,8 +77,9 @@ def make_data(model: Model, m: SimModel, reflex_params: np.ndarray, n_rows: int 
     m : SimModel
         Sizes the sensor ring buffer.
     reflex_params : ndarray
-        The reflex parameters (copied; a vector of the first 29, 38, 40, 42 or 46 is completed
-        with the later tables' initial values, :func:`exogait.control.reflex.complete_params`).
+        The reflex parameters (copied; a shorter vector of one of the lengths
+        ``COMPLETABLE_LENGTHS`` is completed with the later tables' initial values,
+        :func:`exogait.control.reflex.complete_params`).
     n_rows, n_columns : int
         Size of the recording buffer (0 rows: record nothing).
     """

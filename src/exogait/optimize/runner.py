@@ -296,7 +296,7 @@ class Optimizer:
         self.cfg = cfg
         self.out = out
         self.executor = executor_factory(cfg)
-        self.w0 = complete_params(cfg.init_params)  # a checkpoint from before: 29, 38, 40, 42 or 46
+        self.w0 = complete_params(cfg.init_params)  # an older checkpoint's shorter w
         self.active = _active(cfg)
         self.state = state
         self.es = payload["es"]
