@@ -175,9 +175,10 @@ def _restart_config(restarts):
     zero = {n: 0.1 for n, v in INITIAL_PARAMS.items() if v == 0.0}
     w0 = params_to_array({**INITIAL_PARAMS, **zero})  # no zero entries (see _FlatJ2)
     assert np.all(w0 != 0.0)
-    return OptimizeConfig(scenario="-", model="-", init_params=w0.tolist(), init_source="-",
-                          start_step=2, popsize=4, sigma=0.05, max_generations=400,
-                          seed=7, restarts=restarts, variant="paper"), w0
+    # a shipped scenario: the run reads from it whether the posture's offsets are searched
+    return OptimizeConfig(scenario="flat-1.0", model="-", init_params=w0.tolist(),
+                          init_source="-", start_step=2, popsize=4, sigma=0.05,
+                          max_generations=400, seed=7, restarts=restarts, variant="paper"), w0
 
 
 def test_ipop_restarts_double_the_population_from_the_best_point(tmp_path):
@@ -262,6 +263,32 @@ def test_a_variant_searches_only_the_parameters_it_reads(tmp_path):
     # bounds follow the active parameters
     lo, hi = space.normalised_bounds(w0, active)
     assert len(lo) == len(hi) == 29
+
+
+def test_a_scenario_that_searches_the_initial_offsets_adds_them_to_the_search(tmp_path):
+    # D71: search_initial_offsets = true (here by --set, as a run's overrides) adds the 7
+    # offsets of the initial posture to the variant's search, each on a 0.5 rad scale
+    from exogait.control import reflex as rf
+    from exogait.optimize import space
+    from exogait.optimize.runner import Optimizer
+
+    cfg, w0 = _restart_config(restarts=0)  # every zero of the table at 0.1 (see _FlatJ2)
+    w0 = rf.complete_params(w0)
+    offsets = [rf.PARAM_NAMES.index(r[0]) for r in rf.INITIAL_OFFSET_PARAMETERS]
+    cfg.init_params, cfg.variant = w0.tolist(), "gh2010_load_balance"
+    cfg.overrides = {"search_initial_offsets": True}
+    opt = Optimizer(cfg, tmp_path, _FlatJ2(w0))
+    own = space.active_indices("gh2010_load_balance")
+    assert list(opt.active) == sorted([*own, *offsets]) and opt.es.N == len(own) + 7
+    assert np.all(space.scales(w0)[offsets] == space.OFFSET_SCALE_FLOOR)
+    for _ in range(3):
+        opt.generation()
+    w = np.array(list(opt.best_params().values()))
+    idle = [i for i in range(rf.N_PARAMS) if i not in set(opt.active)]
+    assert np.array_equal(w[idle], w0[idle]) and np.all(w[offsets] != w0[offsets])
+    # without the key the same run searches the variant's own parameters only
+    cfg.overrides = None
+    assert list(Optimizer(cfg, tmp_path / "b", _FlatJ2(w0)).active) == list(own)
 
 
 def test_a_checkpoint_from_before_the_variant_field_resumes_as_it_ran(tmp_path):

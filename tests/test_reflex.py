@@ -179,8 +179,11 @@ def test_param_names_start_with_the_papers_29() -> None:
     assert rf.N_PARAMS == len(rf.PARAM_NAMES) == (
         29 + len(rf.PLACEMENT_PARAMETERS) + len(rf.PUSHOFF_PARAMETERS)
         + len(rf.SOL_LENGTH_PARAMETERS) + len(rf.TRIGGER_PARAMETERS)
-        + len(rf.VASTI_LATE_PARAMETERS) + len(rf.SPEED_LEAN_PARAMETERS))
+        + len(rf.VASTI_LATE_PARAMETERS) + len(rf.SPEED_LEAN_PARAMETERS)
+        + len(rf.INITIAL_OFFSET_PARAMETERS))
     assert rf.N_PLACEMENT_PARAMS == 38
+    # the posture's offsets: one per coordinate SCONE offsets (not the pelvis translations)
+    assert len(rf.INITIAL_OFFSET_PARAMETERS) == 7
     assert len(set(rf.PARAM_NAMES)) == rf.N_PARAMS
     assert all(n.isascii() and n.isidentifier() for n in rf.PARAM_NAMES)
     # The paper's grouping after eq. (8): 18 gains, 3 reference lengths, 2 angles, 6 constants.
@@ -595,9 +598,9 @@ def test_a_parameter_vector_of_another_length_is_a_one_line_error() -> None:
     from exogait.simulation import Simulation
 
     model, scen = exogait.load_model(), exogait.load_scenario("flat-1.0")
-    for n in rf.COMPLETABLE_LENGTHS:  # 29, 38, 40, 42, 46, 47 and 49 values complete to all of w
+    for n in rf.COMPLETABLE_LENGTHS:  # 29, 38, 40, 42, 46, 47, 49 and 56 complete to all of w
         w = np.array([r[2] for r in rf.ALL_PARAMETERS[:n]])
         assert Simulation(model, scen, w).params.shape == (rf.N_PARAMS,)
     with pytest.raises(ExogaitError,
-                       match=r"params: expected 29, 38, 40, 42, 46, 47, 49 .* shape \(30,\)"):
+                       match=r"params: expected 29, 38, 40, 42, 46, 47, 49, 56 .* shape \(30,\)"):
         Simulation(model, scen, np.zeros(30))

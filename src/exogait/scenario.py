@@ -9,6 +9,8 @@ A scenario is a small TOML file (see ``exogait/scenarios/*.toml``)::
     initial_state = "gait10"  # shipped state name, or a path
     initial_load = 1.0        # height set so the feet carry this x body weight at t = 0
     params = "initial"        # shipped parameter set name, or a path
+    search_initial_offsets = false  # true: exogait optimize also searches the initial
+                              # posture's offsets (the parameter set's offset_*; D71)
     [exoskeleton]
     controller = "transparent"
     [controller]              # optional
@@ -97,6 +99,9 @@ class Scenario:
     fem_switch: str = "paper"
     #: motor noise: (sd added to each excitation, sd per unit of excitation, seed); zeros: none
     noise: tuple[float, float, int] = (0.0, 0.0, 0)
+    #: whether ``exogait optimize`` searches the initial posture's offsets too (D71; the
+    #: offsets in the parameter set apply in every run, zero in the shipped sets)
+    search_initial_offsets: bool = False
 
 
 def _pkg_file(sub: str, name: str) -> Path:
@@ -178,7 +183,7 @@ def load_initial_state(name_or_path: str, where: str) -> dict[str, dict[str, flo
 
 _TOP_KEYS = ("name", "description", "target_speed", "slope_percent", "duration",
              "initial_load", "initial_state", "params", "exoskeleton", "controller",
-             "perturbation", "noise")
+             "perturbation", "noise", "search_initial_offsets")
 _CONTROLLER_KEYS = ("delays", "variant", "stance_trunk_reference", "fem_switch",
                     *CONTROLLER_NUMBERS)
 
@@ -274,6 +279,10 @@ def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = N
     if not isinstance(ctl, dict):
         raise ExogaitError(f"{where}: controller: expected a table")
     reject_unknown(ctl, _CONTROLLER_KEYS, where, "controller.")
+    search_offsets = d.get("search_initial_offsets", False)
+    if not isinstance(search_offsets, bool):
+        raise ExogaitError(f"{where}: search_initial_offsets: expected true or false, got "
+                           f"{search_offsets!r:.60}")
     dl = ctl.get("delays", False)
     if dl is True:
         delays = tuple(DEFAULT_DELAYS_S)
@@ -318,6 +327,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = N
         stance_trunk_reference=_num(ctl, "stance_trunk_reference", f"{where}: controller",
                                     GH2010_STANCE_REFERENCE, lo=-1.0, hi=1.0, unit="rad"),
         fem_switch=_choice(ctl, "fem_switch", FEM_SWITCHES, "paper", where),
+        search_initial_offsets=search_offsets,
     )
 
 

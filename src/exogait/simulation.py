@@ -131,15 +131,21 @@ def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -
     ``initial_load = 0`` the reference height is kept (on a slope, the lowest sphere keeps its
     flat-ground clearance). On a slope the linear velocity is turned along the slope.
     Activations start at the reflex controller's first excitations (at least a_min; without the
-    scenario's motor noise), with fibre lengths in static equilibrium.
+    scenario's motor noise), with fibre lengths in static equilibrium. The posture's offsets in
+    ``params`` (``offset_*``, zero in every shipped set; D71) are added to the reference angles
+    first.
     """
     v0 = scenario.initial_state["values"]
     d0 = scenario.initial_state["velocities"]
+    w = reflex.complete_params(params)
     y = np.zeros(NY)
     for i, name in enumerate(COORDINATES):
         ref = INITIAL_COORDINATE[name]
         y[IQ + i] = v0[ref]
         y[IV + i] = d0[ref]
+        offset = INITIAL_OFFSET.get(name)
+        if offset is not None:
+            y[IQ + i] += w[reflex.PARAM_NAMES.index(offset)]
     P = make_params(model)
     W = make_work(model)
     y[ILM:IA] = model.l_opt
@@ -180,6 +186,13 @@ INITIAL_COORDINATE = {
     "r_exo": "hip_flexion_r",
     "l_hip": "hip_flexion_l", "l_knee": "knee_angle_l", "l_ankle": "ankle_angle_l",
     "l_exo": "hip_flexion_l",
+}
+#: the offset parameter (D71) added to each model coordinate's initial value: the exoskeleton
+#: thighs take their hip's, so they start aligned; the pelvis translations have none (SCONE
+#: excludes them too: the height is set by the initial load)
+INITIAL_OFFSET: dict[str, str] = {
+    **{c: f"offset_{c}" for c in reflex.INITIAL_OFFSET_COORDINATES},
+    "r_exo": "offset_r_hip", "l_exo": "offset_l_hip",
 }
 
 

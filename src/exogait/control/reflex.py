@@ -227,9 +227,19 @@ SPEED_LEAN_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = (
      -1.0, 1.0),
     ("v0_UB", "m/s (speed at which the reference is the fixed one)", 1.0, 0.0, 2.5),
 )
+#: Offsets of the initial posture (decisions.md D71; SCONE's ``initial_state_offset``): each
+#: is added, in rad, to the initial value of one model coordinate (the pelvis tilt and each
+#: leg's joint angles; the exoskeleton thigh follows its hip) before the height is set. Read by
+#: every variant (zero, the initial value, is the fixed initial state of D16); searched only
+#: when the scenario says ``search_initial_offsets = true``.
+INITIAL_OFFSET_COORDINATES: tuple[str, ...] = (
+    "q_UB", "r_hip", "r_knee", "r_ankle", "l_hip", "l_knee", "l_ankle")
+INITIAL_OFFSET_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = tuple(
+    (f"offset_{c}", f"rad (added to the initial {c})", 0.0, -0.5, 0.5)
+    for c in INITIAL_OFFSET_COORDINATES)
 PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS,
                     SOL_LENGTH_PARAMETERS, TRIGGER_PARAMETERS, VASTI_LATE_PARAMETERS,
-                    SPEED_LEAN_PARAMETERS)
+                    SPEED_LEAN_PARAMETERS, INITIAL_OFFSET_PARAMETERS)
 """The parameter tables in ``w`` order: the paper's, then each later variant's own."""
 ALL_PARAMETERS = tuple(row for table in PARAMETER_TABLES for row in table)
 N_PLACEMENT_PARAMS = N_PAPER_PARAMS + len(PLACEMENT_PARAMETERS)
@@ -240,7 +250,8 @@ placement variants' (:data:`PLACEMENT_PARAMETERS`), then the push-off variant's
 (:data:`PUSHOFF_PARAMETERS`), then the soleus stretch reflex's (:data:`SOL_LENGTH_PARAMETERS`),
 then the speed trigger's (:data:`TRIGGER_PARAMETERS`), then the late-stance vasti constant's
 (:data:`VASTI_LATE_PARAMETERS`), then the speed-dependent trunk reference's
-(:data:`SPEED_LEAN_PARAMETERS`)."""
+(:data:`SPEED_LEAN_PARAMETERS`), then the initial posture's offsets
+(:data:`INITIAL_OFFSET_PARAMETERS`, not reflex parameters but searched with them)."""
 N_PARAMS = len(ALL_PARAMETERS)
 PARAM_UNITS: dict[str, str] = {r[0]: r[1] for r in ALL_PARAMETERS}
 """Unit of each parameter (``1`` = dimensionless)."""
@@ -449,7 +460,8 @@ def params_to_array(d: Mapping[str, float]) -> np.ndarray:
         The paper's 29 names (:data:`PAPER_PARAM_NAMES`), each with a finite number, and any of
         the later variants' (:data:`PLACEMENT_PARAMETERS`, :data:`PUSHOFF_PARAMETERS`,
         :data:`SOL_LENGTH_PARAMETERS`, :data:`TRIGGER_PARAMETERS`,
-        :data:`VASTI_LATE_PARAMETERS`, :data:`SPEED_LEAN_PARAMETERS`); one of
+        :data:`VASTI_LATE_PARAMETERS`, :data:`SPEED_LEAN_PARAMETERS`,
+        :data:`INITIAL_OFFSET_PARAMETERS`); one of
         those left out takes its initial value, so a parameter set of the other variants reads
         unchanged.
 
@@ -489,13 +501,13 @@ parameters (38, the records before the push-off variant), with the push-off para
 records before the soleus stretch reflex), with the soleus stretch reflex's (42, the records
 before the speed trigger), with the speed trigger's (46, the records before the late-stance
 vasti constant), with the late-stance vasti constant (47, the records before the speed-dependent
-trunk reference), and all of them."""
+trunk reference), with the trunk reference's (49, the records before the initial offsets), and
+all of them."""
 
 
 def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """A ``w`` vector of the first 29, 38, 40, 42, 46 or 47 parameters
-    (:data:`COMPLETABLE_LENGTHS`) extended with the later tables' initial values (a vector of all
-    :data:`N_PARAMS` is returned as a copy)."""
+    """A ``w`` vector of one of the lengths :data:`COMPLETABLE_LENGTHS` extended with the later
+    tables' initial values (a vector of all :data:`N_PARAMS` is returned as a copy)."""
     w = np.asarray(w, dtype=np.float64)
     if w.ndim != 1 or w.shape[0] not in COMPLETABLE_LENGTHS:
         raise ValueError(f"expected {', '.join(map(str, COMPLETABLE_LENGTHS))} reflex "
@@ -504,8 +516,8 @@ def complete_params(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def array_to_params(w: Sequence[float] | np.ndarray) -> dict[str, float]:
-    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a vector of the first 29, 38, 40, 42,
-    46 or 47 is extended by :func:`complete_params`) to a name -> value dict."""
+    """Convert a ``w`` vector (:data:`PARAM_NAMES` order; a shorter one of
+    :data:`COMPLETABLE_LENGTHS` is extended by :func:`complete_params`) to a name -> value dict."""
     w = complete_params(w)
     return {name: float(w[i]) for i, name in enumerate(PARAM_NAMES)}
 

@@ -6,8 +6,9 @@ the value); blank lines are ignored. Every one of the paper's 29 names
 (:data:`exogait.control.reflex.PAPER_PARAM_NAMES`) must appear exactly once, with a finite
 number; the placement variants' 9, the ``gh2010_pushoff`` variant's 2, the
 ``gh2010_sol_length`` variant's 2, the ``gh2010_speed_trigger`` variant's 4, the
-``gh2010_vasti_late`` variant's 1 and the ``gh2010_speed_lean`` variant's 2 may appear (at most
-once each) and take their initial
+``gh2010_vasti_late`` variant's 1, the ``gh2010_speed_lean`` variant's 2 and the initial
+posture's 7 offsets (``offset_*``, decisions.md D71) may appear (at most once each) and take
+their initial
 values when left out, so the parameter files of the other variants stay as they are.
 Angles are in rad in the reference (OpenSim) convention; see :mod:`exogait.control.reflex`.
 
@@ -46,8 +47,10 @@ Initial values: Geyer & Herr (2010) as in SCONE's ControllerGH2010 (decisions.md
 
 Format: one 'name = value' per line; '#' starts a comment. All 29 names are required
 (the placement variants' 9, the gh2010_pushoff variant's 2, the gh2010_sol_length
-variant's 2, the gh2010_speed_trigger variant's 4, the gh2010_vasti_late variant's 1 and the
-gh2010_speed_lean variant's 2 more are optional: initial values when left out).
+variant's 2, the gh2010_speed_trigger variant's 4, the gh2010_vasti_late variant's 1, the
+gh2010_speed_lean variant's 2 and the initial posture's 7 offsets offset_*, rad added to the
+initial pelvis tilt and joint angles (decisions.md D71), are optional: initial values when left
+out).
 Units: SI. Gains K_L*, K_F* and constants C* are dimensionless (normalized lengths
 l_M/l_opt and forces F_T/F_opt; excitations in [0, 1]); K_q* in 1/rad; K_dq* in s/rad;
 l0_* are normalized fiber lengths l_M/l_opt. All gains are positive (the speed trigger's

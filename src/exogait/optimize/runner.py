@@ -209,9 +209,13 @@ def run_overrides(cfg: OptimizeConfig) -> dict[str, Any]:
 
 
 def _active(cfg: OptimizeConfig) -> np.ndarray:
-    """Indices of the parameters the run's controller variant reads (its search dimensions)."""
+    """Indices of the parameters the run's controller variant reads (its search dimensions),
+    and the initial posture's offsets when its scenario searches them (D71)."""
+    from exogait.scenario import load_scenario
+
     _resolve_variant(cfg)
-    return space.active_indices(cfg.variant)
+    offsets = load_scenario(cfg.scenario, run_overrides(cfg)).search_initial_offsets
+    return space.active_indices(cfg.variant, initial_offsets=offsets)
 
 
 def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int, step: int,

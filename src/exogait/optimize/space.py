@@ -5,8 +5,10 @@ variant reads (:func:`active_indices`: the paper's 29; the ``gh2010_placement`` 
 38 for ``gh2010_plus_placement`` and ``gh2010_load_balance``; those and their own 2 for
 ``gh2010_pushoff`` and for ``gh2010_sol_length``; the 38 and its own 4 for
 ``gh2010_speed_trigger``; the 38 and its own 1 for ``gh2010_vasti_late``; the 38 and its own
-2 for ``gh2010_speed_lean``; the 38 and those 1 and 2 for ``gh2010_speed_lean_vasti``; the
-rest keep their values w0), where w0 are the initial parameters and s_i = max(|w0_i|, 0.05):
+2 for ``gh2010_speed_lean``; the 38 and those 1 and 2 for ``gh2010_speed_lean_vasti``; and,
+when the scenario sets ``search_initial_offsets``, the 7 offsets of the initial posture (D71;
+the rest keep their values w0), where w0 are the initial parameters and s_i = max(|w0_i|, 0.05)
+(0.5 rad for the offsets):
 a step of sigma = 0.01 (the paper's) is a 1 % change of each nonzero parameter, and of 0.0005 for a
 parameter that starts at zero (as the push-off constants do). Bounds: ``PARAM_BOUNDS``, from the
 parameter table in control/reflex.py (the ranges of SCONE's Geyer-Herr controller, with the
@@ -23,14 +25,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from exogait.control.reflex import PARAM_BOUNDS, PARAM_NAMES, variant_param_names
+from exogait.control.reflex import (
+    INITIAL_OFFSET_PARAMETERS,
+    PARAM_BOUNDS,
+    PARAM_NAMES,
+    variant_param_names,
+)
 
 SCALE_FLOOR = 0.05
+#: the initial posture's offsets (D71) start at zero; their floor is their bound, so that a step
+#: sigma = 0.015 moves an angle by about 0.0075 rad, of the order of SCONE's 0.01 rad
+OFFSET_SCALE_FLOOR = 0.5
+INITIAL_OFFSET_NAMES = tuple(r[0] for r in INITIAL_OFFSET_PARAMETERS)
+SCALE_FLOORS = np.array([OFFSET_SCALE_FLOOR if n in INITIAL_OFFSET_NAMES else SCALE_FLOOR
+                         for n in PARAM_NAMES])
+"""The floor of each parameter's scale s_i (PARAM_NAMES order)."""
 
 
-def active_indices(variant: str) -> np.ndarray:
-    """Indices into ``w`` (PARAM_NAMES order) of the parameters a controller variant reads."""
+def active_indices(variant: str, initial_offsets: bool = False) -> np.ndarray:
+    """Indices into ``w`` (PARAM_NAMES order) of the parameters a controller variant reads,
+    and with ``initial_offsets`` the initial posture's offsets (D71)."""
     names = set(variant_param_names(variant))
+    if initial_offsets:
+        names |= set(INITIAL_OFFSET_NAMES)
     return np.array([i for i, n in enumerate(PARAM_NAMES) if n in names], dtype=np.int64)
 
 
@@ -42,8 +59,8 @@ def bounds() -> tuple[np.ndarray, np.ndarray]:
 
 
 def scales(w0: np.ndarray) -> np.ndarray:
-    """Normalisation scales s_i = max(|w0_i|, 0.05)."""
-    return np.maximum(np.abs(w0), SCALE_FLOOR)
+    """Normalisation scales s_i = max(|w0_i|, floor_i): 0.05, the offsets' 0.5 rad."""
+    return np.maximum(np.abs(w0), SCALE_FLOORS)
 
 
 def to_params(x: np.ndarray, w0: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
