@@ -67,7 +67,8 @@ def test_zero_offsets_are_the_fixed_initial_state(model):
                           initial_state_vector(model, scen, w))
     a = Simulation(model, scen, short)
     b = Simulation(model, scen, _with_offsets(w))
-    a.step(200), b.step(200)
+    a.step(200)
+    b.step(200)
     assert not np.array_equal(a.data.y, b.data.y)
 
 

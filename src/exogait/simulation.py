@@ -190,10 +190,9 @@ INITIAL_COORDINATE = {
 #: the offset parameter (D71) added to each model coordinate's initial value: the exoskeleton
 #: thighs take their hip's, so they start aligned; the pelvis translations have none (SCONE
 #: excludes them too: the height is set by the initial load)
-INITIAL_OFFSET: dict[str, str] = {
-    **{c: f"offset_{c}" for c in reflex.INITIAL_OFFSET_COORDINATES},
-    "r_exo": "offset_r_hip", "l_exo": "offset_l_hip",
-}
+INITIAL_OFFSET: dict[str, str] = dict(
+    zip(reflex.INITIAL_OFFSET_COORDINATES, reflex.INITIAL_OFFSET_NAMES, strict=True))
+INITIAL_OFFSET.update(r_exo=INITIAL_OFFSET["r_hip"], l_exo=INITIAL_OFFSET["l_hip"])
 
 
 def _set_initial_load(P, W, y, slope, load, k) -> None:

@@ -237,6 +237,7 @@ INITIAL_OFFSET_COORDINATES: tuple[str, ...] = (
 INITIAL_OFFSET_PARAMETERS: tuple[tuple[str, str, float, float, float], ...] = tuple(
     (f"offset_{c}", f"rad (added to the initial {c})", 0.0, -0.5, 0.5)
     for c in INITIAL_OFFSET_COORDINATES)
+INITIAL_OFFSET_NAMES: tuple[str, ...] = tuple(r[0] for r in INITIAL_OFFSET_PARAMETERS)
 PARAMETER_TABLES = (REFLEX_PARAMETERS, PLACEMENT_PARAMETERS, PUSHOFF_PARAMETERS,
                     SOL_LENGTH_PARAMETERS, TRIGGER_PARAMETERS, VASTI_LATE_PARAMETERS,
                     SPEED_LEAN_PARAMETERS, INITIAL_OFFSET_PARAMETERS)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from exogait.control.reflex import (
-    INITIAL_OFFSET_PARAMETERS,
+    INITIAL_OFFSET_NAMES,
     PARAM_BOUNDS,
     PARAM_NAMES,
     variant_param_names,
@@ -36,7 +36,6 @@ SCALE_FLOOR = 0.05
 #: the initial posture's offsets (D71) start at zero; their floor is their bound, so that a step
 #: sigma = 0.015 moves an angle by about 0.0075 rad, of the order of SCONE's 0.01 rad
 OFFSET_SCALE_FLOOR = 0.5
-INITIAL_OFFSET_NAMES = tuple(r[0] for r in INITIAL_OFFSET_PARAMETERS)
 SCALE_FLOORS = np.array([OFFSET_SCALE_FLOOR if n in INITIAL_OFFSET_NAMES else SCALE_FLOOR
                          for n in PARAM_NAMES])
 """The floor of each parameter's scale s_i (PARAM_NAMES order)."""
