@@ -281,6 +281,14 @@ EFFORT = '[[term]]\nname = "a"\ntype = "effort"\nweight = 1\n'
     (EFFORT + '[[condition]]\nname = "n"\nreseed = true\n', "reseed: needs motor noise"),
     (EFFORT + '[[condition]]\nname = "n"\nreseed = true\nset = { noise = { seed = 4 } }\n',
      "reseed: needs motor noise"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [4.4, 5.6]\n',
+     "push_window: needs a push"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [5.6, 4.4]\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
+     "push_window: expected \\[earliest, latest\\]"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = 5.0\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
+     "push_window: expected \\[earliest, latest\\]"),
 ])
 def test_bad_objective_files_are_one_line(tmp_path, text, match):
     p = tmp_path / "o.toml"
@@ -309,3 +317,44 @@ def test_a_reseeded_condition_draws_new_noise_each_generation(tmp_path):
     assert condition_overrides(dotted, 0.0, 5)["noise.seed"] == 5
     assert "noise.seed" not in condition_overrides(dotted, 0.0)
     assert condition_overrides(frozen, 0.0, 5)["noise"]["seed"] == 7
+
+
+PUSHED = (EFFORT + '[[condition]]\nname = "moving"\npush_window = [4.4, 5.6]\n'
+          'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 },'
+          ' { time = 5.5, duration = 0.1, force = 20.0 }] }\n'
+          '[[condition]]\nname = "fixed"\n'
+          'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n')
+
+
+def test_a_push_window_moves_the_pushes_together_each_generation(tmp_path):
+    """Generation g's first push starts at earliest + frac(g (sqrt 5 - 1) / 2) (latest -
+    earliest), the others keep their distance from it, and every other key is kept; without
+    a generation, or without a window, the pushes stay as written (D72)."""
+    from exogait.optimize.objectives import condition_overrides, push_start
+
+    p = tmp_path / "o.toml"
+    p.write_text(PUSHED)
+    moving, fixed = load_objective(p).conditions
+    assert moving.per_generation and moving.push_window == (4.4, 5.6)
+    assert not fixed.per_generation
+    frac = ((5.0 ** 0.5 - 1.0) / 2.0 * 3) % 1.0
+    assert push_start((4.4, 5.6), 3) == pytest.approx(4.4 + 1.2 * frac, abs=1e-12)
+    first, second = condition_overrides(moving, 0.0, 3)["perturbation"]
+    assert first == {"time": pytest.approx(4.4 + 1.2 * frac, abs=1e-12), "duration": 0.2,
+                     "force": -50.0}
+    assert second["time"] - first["time"] == pytest.approx(0.5, abs=1e-12)
+    assert (second["duration"], second["force"]) == (0.1, 20.0)
+    assert condition_overrides(moving, 0.0)["perturbation"][0]["time"] == 5.0
+    assert condition_overrides(fixed, 0.0, 3)["perturbation"][0]["time"] == 5.0
+
+
+def test_push_instants_spread_over_the_window():
+    """Any 20 consecutive generations start their pushes in at least 15 of the window's 20
+    equal parts, so a search meets the whole window within a few tens of generations."""
+    from exogait.optimize.objectives import push_start
+
+    for g0 in (1, 57, 300):
+        cells = [int((push_start((4.4, 5.6), g) - 4.4) / 1.2 * 20)
+                 for g in range(g0, g0 + 20)]
+        assert all(4.4 <= push_start((4.4, 5.6), g) < 5.6 for g in range(g0, g0 + 20))
+        assert len(set(cells)) >= 15

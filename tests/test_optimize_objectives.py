@@ -154,3 +154,44 @@ def test_jobs_carry_the_generation_and_reseeded_runs_are_not_elitist(tmp_path, r
     for _ in range(3):
         opt.generation()
     assert ex.generations == [[1] * 4, [2] * 4, [3] * 4]  # the generation being evaluated
+
+
+PUSHED = """name = "pushed"
+[[term]]
+name = "vel"
+type = "speed"
+weight = 100.0
+[[condition]]
+name = "push"
+{window}
+set = {{ perturbation = [{{ time = {time}, duration = 0.1, force = -400.0 }}] }}
+"""
+
+
+def test_a_push_window_scores_each_generation_with_its_own_push_instant():
+    """A job of generation g is scored as the same condition with the push written at
+    push_start(g) (D72); the same generation twice, the same score; without a generation,
+    the push as written."""
+    from exogait.optimize.executors import evaluate_job
+    from exogait.optimize.objectives import push_start
+
+    moving = PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1)
+    for g in (1, 2):
+        fixed = PUSHED.format(window="", time=repr(push_start((0.05, 0.25), g)))
+        assert evaluate_job(_job(moving, g))["J2"] == evaluate_job(_job(fixed))["J2"]
+    assert evaluate_job(_job(moving, 1))["J2"] != evaluate_job(_job(moving, 2))["J2"]
+    assert evaluate_job(_job(moving))["J2"] == evaluate_job(
+        _job(PUSHED.format(window="", time=0.1)))["J2"]
+
+
+def test_a_run_with_a_push_window_is_not_elitist(tmp_path):
+    from exogait.optimize.cli_support import _new_config
+    from exogait.optimize.runner import Optimizer
+
+    obj = tmp_path / "pushed.toml"
+    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1))
+    cfg = _new_config("flat-1.0", "flat-1.0", None, popsize=4, sigma=0.02, max_generations=3,
+                      seed=5, start_step=2, duration=0.3, mode="fast", workers=1,
+                      executor=None, scheduler=None, weight=(), worker_timeout=None,
+                      objective=str(obj), set_items=(), restarts=None)
+    assert Optimizer(cfg, tmp_path / "run", _Recording()).es.opts["CMA_elitist"] is False

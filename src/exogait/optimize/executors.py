@@ -73,11 +73,12 @@ def _setup(job: dict[str, Any]):
             _CACHE[key] = (model, scens, obj, grade)
     model, scens, obj, grade = _CACHE[key]
     gen = job.get("generation")
-    if obj is not None and gen is not None and any(c.reseed for c in obj.conditions):
-        # a condition with fresh noise each generation (D55): its scenario for this one
+    if obj is not None and gen is not None and any(c.per_generation for c in obj.conditions):
+        # a condition with fresh noise (D55) or a moving push (D72): its scenario for this one
         scens = [load_scenario(job["scenario"],
                                {**over, **condition_overrides(c, grade, int(gen))})
-                 if c.reseed else sc for sc, c in zip(scens, obj.conditions, strict=True)]
+                 if c.per_generation else sc
+                 for sc, c in zip(scens, obj.conditions, strict=True)]
     return model, scens, obj
 
 

@@ -33,6 +33,11 @@ is evaluated in::
     set = { noise = { excitation_sd = 0.01, seed = 1 } }
     reseed = true               # fresh noise each generation: seed + generation number
 
+    [[condition]]
+    name = "push_any_time"
+    set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }
+    push_window = [4.4, 5.6]    # s: the push starts at a new instant in it each generation
+
 Term types: ``speed`` (eq. 36), ``mean_speed`` ((distance / time - v_target)^2), ``effort``
 (metabolic energy per kg and metre walked, eq. 39; ``mass = "total"`` as the paper or
 ``"human"``), ``ankle`` (eq. 37), ``grf`` (eq. 38), ``knee_limit`` (our knee-limit term,
@@ -59,7 +64,11 @@ TERM_TYPES = ("speed", "mean_speed", "effort", "ankle", "grf", "knee_limit", "ra
 _TERM_KEYS = {"name", "type", "weight", "fall_penalty", "mass", "quantity", "range", "penalty",
               "start"}
 _TOP_KEYS = {"name", "description", "combine", "term", "condition"}
-_CONDITION_KEYS = {"name", "slope_offset_percent", "set", "duration", "reseed"}
+_CONDITION_KEYS = {"name", "slope_offset_percent", "set", "duration", "reseed", "push_window"}
+#: the fraction of a condition's push window at which generation g's push starts is
+#: frac(g * PUSH_WINDOW_STEP): the golden-ratio (Weyl) sequence, which spreads the instants
+#: evenly over the window whatever the number of generations (docs/decisions.md D72)
+PUSH_WINDOW_STEP = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @dataclass(frozen=True)
@@ -95,6 +104,13 @@ class Condition:
     duration: float | None = None
     #: draw the motor noise afresh each generation (its seed plus the generation number)
     reseed: bool = False
+    #: (earliest, latest) start of the condition's push, s: a new instant each generation
+    push_window: tuple[float, float] | None = None
+
+    @property
+    def per_generation(self) -> bool:
+        """Whether the condition's scenario changes from one generation to the next."""
+        return self.reseed or self.push_window is not None
 
 
 @dataclass(frozen=True)
@@ -303,7 +319,34 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
     return Condition(name, _number(c, "slope_offset_percent", where, prefix, 0.0, lo=-50,
                                    hi=50), dict(sets),
                      None if dur is None else _number(c, "duration", where, prefix, lo=0.01,
-                                                      hi=1e5), reseed)
+                                                      hi=1e5), reseed,
+                     _push_window(c, sets, where, prefix))
+
+
+def _push_window(c: dict, sets: dict[str, Any], where: str,
+                 prefix: str) -> tuple[float, float] | None:
+    """A condition's ``push_window = [earliest, latest]`` (s), if it has one."""
+    if "push_window" not in c:
+        return None
+    w = c["push_window"]
+    if (not isinstance(w, list) or len(w) != 2
+            or any(isinstance(x, bool) or not isinstance(x, int | float)
+                   or not 0.0 <= x <= 1e5 for x in w) or w[0] > w[1]):
+        raise _fail(where, prefix + "push_window", f"expected [earliest, latest] in s with "
+                                                   f"0 <= earliest <= latest, got {w!r}")
+    pushes = sets.get("perturbation")
+    if not isinstance(pushes, list) or not pushes or not all(
+            isinstance(t, dict) and isinstance(t.get("time"), int | float) for t in pushes):
+        raise _fail(where, prefix + "push_window", "needs a push in this condition's set "
+                    "(e.g. set = { perturbation = [{ time = 5.0, duration = 0.2, "
+                    "force = -50.0 }] })")
+    return float(w[0]), float(w[1])
+
+
+def push_start(window: tuple[float, float], generation: int) -> float:
+    """When generation ``generation``'s push starts in ``window`` (s; D72)."""
+    lo, hi = window
+    return lo + (generation * PUSH_WINDOW_STEP) % 1.0 * (hi - lo)
 
 
 def _noise_of(sets: dict[str, Any]) -> dict[str, Any]:
@@ -321,8 +364,16 @@ def condition_overrides(cond: Condition, base_slope_percent: float,
     its own seed (0 if it names none) plus ``generation`` (docs/decisions.md D55): every
     candidate of a generation meets the same draws, each generation new ones, and a resumed
     run the same ones again. Without a generation (a single evaluation) the seed is its own.
+    A condition with a ``push_window`` moves its pushes, together, so that the first starts
+    at :func:`push_start` of the generation (D72); without a generation they stay as written.
     """
     out = dict(cond.set)
+    if cond.push_window is not None and generation is not None:
+        pushes = out["perturbation"]
+        start = push_start(cond.push_window, int(generation))
+        shift = start - float(pushes[0]["time"])
+        out["perturbation"] = [{**pushes[0], "time": start}] + [
+            {**t, "time": float(t["time"]) + shift} for t in pushes[1:]]
     if cond.slope_offset_percent:
         out["slope_percent"] = base_slope_percent + cond.slope_offset_percent
     if cond.reseed and generation is not None:

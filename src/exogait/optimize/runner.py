@@ -107,13 +107,14 @@ class OptimizeConfig:
     variant: str | None = None
 
     def reseeds(self) -> bool:
-        """Whether a condition of the objective draws fresh noise each generation (D55)."""
+        """Whether a condition of the objective changes each generation: fresh noise (D55) or
+        a push at a new instant (D72)."""
         if self.objective_text is None:
             return False
         from exogait.optimize.objectives import objective_from_text
 
         obj = objective_from_text(self.objective_text, self.objective or "objective")
-        return any(c.reseed for c in obj.conditions)
+        return any(c.per_generation for c in obj.conditions)
 
     def popsize_of(self, restart: int) -> int:
         """The population of step 2 after ``restart`` restarts (doubling each time)."""
@@ -225,8 +226,8 @@ def _new_es(x0: np.ndarray, cfg: OptimizeConfig, w0: np.ndarray, seed: int, step
     lo, hi = space.normalised_bounds(w0, active)
     opts = {"popsize": cfg.popsize_of(restart), "seed": seed, "bounds": [lo, hi],
             "verbose": -9, "maxiter": 10**9, "tolfun": 1e-6, "tolstagnation": 200,
-            # not with fresh noise each generation: the elite would keep the score of its own
-            # generation's draws and be ranked on them against new ones (D55)
+            # not with conditions that change each generation: the elite would keep the score
+            # of its own generation's draws or push and be ranked on it against new ones (D55)
             "CMA_elitist": bool(step == 2 and cfg.elitist_step2 and not cfg.reseeds())}
     if step == 2 and cfg.restarts:
         opts["tolx"] = RESTART_TOLX_FRACTION * cfg.sigma
