@@ -54,16 +54,15 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: the targets (exogait.analysis.human.TARGETS) each shipped gait met when it was shipped
 #: (docs/validation.md, 20 s runs); a gait that loses one fails here
 #: uphill the targets are for information (docs/validation.md); these six held when the gait
-#: was shipped (the thirty-first session's human31-uphill-1.0-offsets-from-s256-s263, searched
-#: on with its initial posture's offsets, D71: its cadence, 120.0 steps/min, is above the band,
-#: and its lowest GRF before the first peak, 0.52 BW, is near the 0.5 edge; the thirtieth and
-#: twenty-third sessions' gaits met the same six; the earlier uphill gaits and what each
-#: met: optimizations/README.md). Runs are deterministic, so a loss here is a changed gait or
-#: step.
+#: was shipped (the thirty-first session's human31-uphill-1.0-offsets-from-s263-s265, searched
+#: on with its initial posture's offsets, D71: its cadence, 119.0 steps/min, is above the band;
+#: the thirtieth and twenty-third sessions' gaits met the same six; the earlier uphill gaits and
+#: what each met: optimizations/README.md). Runs are deterministic, so a loss here is a changed
+#: gait or step.
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg", "hip_max_in_swing_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks"]
-UPHILL_COT = 8.513
+UPHILL_COT = 8.257
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
