@@ -69,9 +69,13 @@ FLAT_MET = [
         "saturated_percent_of_cycle", "grf_trough_below_both_peaks",
 ]
 MET = {
-    # flat-0.9 of the twenty-second session (human22-flat-0.9-push3-from-s166-s180) meets the
-    # stance knee (21.4 deg)
-    "flat-0.9": [*FLAT_MET, "stance_knee_peak_deg"],
+    # flat-0.9 of the thirty-first session (human31-flat-0.9-pushwindow2-from-s264-s266, chosen
+    # by its J2, D56) meets the stance knee (21.2 deg) but not the first GRF peak (0.98 BW) nor a
+    # trough below both peaks (its vertical GRF is flat at 0.98 BW through mid-stance), which
+    # the gait it replaced met (1.05 BW, trough 0.83): optimizations/README.md
+    "flat-0.9": [k for k in FLAT_MET if k not in ("grf_first_peak_bw",
+                                                  "grf_trough_below_both_peaks")]
+                + ["stance_knee_peak_deg"],
     # the flat-1.0 gait of the twenty-first session (human20-flat-1.0-sig015-s164, chosen under
     # the objective with the stance knee band, D63, and the knee limit of D8) meets the stance
     # knee (23.2 deg); its second GRF peak is 0.996 BW, just short of the target
@@ -87,9 +91,9 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
-#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 the
-#: twenty-second session's, uphill-1.0 the thirty-first's, the others the twenty-first session's
-COT_AT_MOST = {"flat-0.9": 4.020 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
+#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 and
+#: uphill-1.0 the thirty-first session's, the others the twenty-first session's
+COT_AT_MOST = {"flat-0.9": 3.939 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 
