@@ -71,7 +71,8 @@ FLAT_MET = [
 MET = {
     # flat-0.9 of the thirty-first session (human31-flat-0.9-pushwindow2-from-s264-s266, chosen
     # by its J2, D56) meets the stance knee (21.2 deg) but not the first GRF peak (0.98 BW) nor a
-    # trough below both peaks (its vertical GRF is flat at 0.98 BW through mid-stance), which
+    # trough below both peaks (three humps of 0.97-0.98 BW, at about 9, 30 and 51 % of the
+    # cycle, so the first-half and second-half peaks meet at mid-stance with no dip between), which
     # the gait it replaced met (1.05 BW, trough 0.83): optimizations/README.md
     "flat-0.9": [k for k in FLAT_MET if k not in ("grf_first_peak_bw",
                                                   "grf_trough_below_both_peaks")]
