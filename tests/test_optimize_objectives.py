@@ -195,3 +195,16 @@ def test_a_run_with_a_push_window_is_not_elitist(tmp_path):
                       executor=None, scheduler=None, weight=(), worker_timeout=None,
                       objective=str(obj), set_items=(), restarts=None)
     assert Optimizer(cfg, tmp_path / "run", _Recording()).es.opts["CMA_elitist"] is False
+
+
+def test_a_run_with_a_push_window_resumes_to_the_same_result(tmp_path):
+    """Each generation's push instant follows from the generation alone, so a run stopped
+    after two generations and resumed scores the third as an uninterrupted run does (D72)."""
+    obj = tmp_path / "pushed.toml"
+    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1))
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    run_optimize(out_dir=whole, objective=str(obj), **{**KW, "max_generations": 3})
+    run_optimize(out_dir=part, objective=str(obj), **KW)
+    run_optimize(out_dir=None, objective=str(obj), **{**KW, "max_generations": 3,
+                                                      "resume_dir": part})
+    assert (whole / "history.csv").read_bytes() == (part / "history.csv").read_bytes()
