@@ -289,6 +289,23 @@ EFFORT = '[[term]]\nname = "a"\ntype = "effort"\nweight = 1\n'
     (EFFORT + '[[condition]]\nname = "p"\npush_window = 5.0\n'
      'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
      "push_window: expected \\[earliest, latest\\]"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [5.0, 5.0]\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
+     "push_window: expected .*earliest < latest, got \\[5.0, 5.0\\]"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [-1.0, 5.0]\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
+     "push_window: expected \\[earliest, latest\\]"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [4.0, nan]\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 }] }\n',
+     "push_window: expected \\[earliest, latest\\]"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [4.0, 5.0]\n'
+     'set = { perturbation = [{ duration = 0.2, force = -50.0 }] }\n',
+     "push_window: needs a push with a time.*got perturbation = \\[\\{'duration'"),
+    (EFFORT + '[[condition]]\nname = "p"\npush_window = [0.5, 2.0]\n'
+     'set = { perturbation = [{ time = 5.0, duration = 0.2, force = -50.0 },'
+     ' { time = 4.0, duration = 0.2, force = 50.0 }] }\n',
+     "push_window: earliest 0.5 s would move a push 1 s before the first listed one to "
+     "before 0 s"),
 ])
 def test_bad_objective_files_are_one_line(tmp_path, text, match):
     p = tmp_path / "o.toml"
@@ -346,6 +363,23 @@ def test_a_push_window_moves_the_pushes_together_each_generation(tmp_path):
     assert (second["duration"], second["force"]) == (0.1, 20.0)
     assert condition_overrides(moving, 0.0)["perturbation"][0]["time"] == 5.0
     assert condition_overrides(fixed, 0.0, 3)["perturbation"][0]["time"] == 5.0
+
+
+def test_a_push_window_that_outlasts_its_run_is_refused(tmp_path):
+    """The latest window start plus the last push's offset and duration must fit in the
+    condition's run (its own duration, else the run's): else some generations walk unpushed."""
+    from exogait.optimize.objectives import check_push_windows
+
+    p = tmp_path / "o.toml"
+    p.write_text(PUSHED)  # window up to 5.6 s, a second push 0.5 s later lasting 0.1 s: 6.2 s
+    obj = load_objective(p)
+    check_push_windows(obj, 6.2)
+    with pytest.raises(ExogaitError, match=r"o.toml: condition\[0\].push_window: \[4.4, 5.6\]: "
+                       r"its pushes may end at 6.2 s, after the condition's 6-s run") as e:
+        check_push_windows(obj, 6.0)
+    assert "\n" not in str(e.value)
+    p.write_text(PUSHED.replace('name = "moving"\n', 'name = "moving"\nduration = 10.0\n'))
+    check_push_windows(load_objective(p), 6.0)  # its own duration decides
 
 
 def test_push_instants_spread_over_the_window():

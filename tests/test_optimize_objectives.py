@@ -175,9 +175,9 @@ def test_a_push_window_scores_each_generation_with_its_own_push_instant():
     from exogait.optimize.executors import evaluate_job
     from exogait.optimize.objectives import push_start
 
-    moving = PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1)
+    moving = PUSHED.format(window="push_window = [0.05, 0.2]", time=0.1)
     for g in (1, 2):
-        fixed = PUSHED.format(window="", time=repr(push_start((0.05, 0.25), g)))
+        fixed = PUSHED.format(window="", time=repr(push_start((0.05, 0.2), g)))
         assert evaluate_job(_job(moving, g))["J2"] == evaluate_job(_job(fixed))["J2"]
     assert evaluate_job(_job(moving, 1))["J2"] != evaluate_job(_job(moving, 2))["J2"]
     assert evaluate_job(_job(moving))["J2"] == evaluate_job(
@@ -189,7 +189,7 @@ def test_a_run_with_a_push_window_is_not_elitist(tmp_path):
     from exogait.optimize.runner import Optimizer
 
     obj = tmp_path / "pushed.toml"
-    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1))
+    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.2]", time=0.1))
     cfg = _new_config("flat-1.0", "flat-1.0", None, popsize=4, sigma=0.02, max_generations=3,
                       seed=5, start_step=2, duration=0.3, mode="fast", workers=1,
                       executor=None, scheduler=None, weight=(), worker_timeout=None,
@@ -201,7 +201,7 @@ def test_a_run_with_a_push_window_resumes_to_the_same_result(tmp_path):
     """Each generation's push instant follows from the generation alone, so a run stopped
     after two generations and resumed scores the third as an uninterrupted run does (D72)."""
     obj = tmp_path / "pushed.toml"
-    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.25]", time=0.1))
+    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.2]", time=0.1))
     whole, part = tmp_path / "whole", tmp_path / "part"
     run_optimize(out_dir=whole, objective=str(obj), **{**KW, "max_generations": 3})
     run_optimize(out_dir=part, objective=str(obj), **KW)

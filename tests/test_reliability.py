@@ -524,3 +524,18 @@ def test_first_run_says_it_compiles(tmp_path, cli, monkeypatch):
     assert code == 0 and sum("compiling kernels once" in ln for ln in err) == 1
     code, _, err = cli("simulate", "--duration", "0.1", "--out", tmp_path / "o2")
     assert code == 0 and not any("compiling" in ln for ln in err)  # said once per process
+
+
+def test_optimize_refuses_a_push_window_past_the_run_and_leaves_nothing(tmp_path, cli):
+    """A window whose pushes may end after the run (D72) is a user error: exit status 2, one
+    line naming the file, the key and the value, and no run folder."""
+    obj = tmp_path / "late.toml"
+    obj.write_text('name = "late"\n[[term]]\nname = "vel"\ntype = "speed"\nweight = 1.0\n'
+                   '[[condition]]\nname = "push"\npush_window = [0.1, 0.25]\n'
+                   'set = { perturbation = [{ time = 0.1, duration = 0.1, force = -50.0 }] }\n')
+    out = tmp_path / "run"
+    code, _, err = cli(*OPT, "--start-step", "2", "--objective", obj, "--out", out)
+    assert code == 2
+    one_line(err, "late.toml", "condition[0].push_window", "[0.1, 0.25]", "0.35 s",
+             "0.3-s run")
+    assert not out.exists()

@@ -28,7 +28,12 @@ def _new_config(scenario_name: str | None, init_file: str | None, model_file: st
     from exogait.control.reflex import params_to_array
     from exogait.io.params import read_params
     from exogait.model.loader import default_model_path, load_model
-    from exogait.optimize.objectives import load_objective, objective_path, with_weights
+    from exogait.optimize.objectives import (
+        check_push_windows,
+        load_objective,
+        objective_path,
+        with_weights,
+    )
     from exogait.scenario import load_scenario, parse_set_options, resolve_params_path
 
     if scenario_name is None:
@@ -69,6 +74,9 @@ def _new_config(scenario_name: str | None, init_file: str | None, model_file: st
         weights = parsed or None
         obj_text, obj_src = obj.text, str(objective_path(objective))
     vals = {k: (kw[k] if kw.get(k) is not None else DEFAULTS.get(k)) for k in kw}
+    if objective is not None:
+        check_push_windows(obj, scen.duration if vals.get("duration") is None
+                           else float(vals["duration"]))
     return OptimizeConfig(scenario=str(Path(scen.source).resolve()), model=model_path,
                           init_params=w0.tolist(), init_source=str(src), weights=weights,
                           objective=obj_src, objective_text=obj_text,

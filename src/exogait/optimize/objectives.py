@@ -325,22 +325,54 @@ def _condition(c: Any, where: str, prefix: str) -> Condition:
 
 def _push_window(c: dict, sets: dict[str, Any], where: str,
                  prefix: str) -> tuple[float, float] | None:
-    """A condition's ``push_window = [earliest, latest]`` (s), if it has one."""
+    """A condition's ``push_window = [earliest, latest]`` (s), if it has one.
+
+    The first listed push is the one placed in the window; the others keep their distance
+    from it, so none may then start before 0 s.
+    """
     if "push_window" not in c:
         return None
     w = c["push_window"]
     if (not isinstance(w, list) or len(w) != 2
             or any(isinstance(x, bool) or not isinstance(x, int | float)
-                   or not 0.0 <= x <= 1e5 for x in w) or w[0] > w[1]):
+                   or not 0.0 <= x <= 1e5 for x in w) or not w[0] < w[1]):
         raise _fail(where, prefix + "push_window", f"expected [earliest, latest] in s with "
-                                                   f"0 <= earliest <= latest, got {w!r}")
+                                                   f"0 <= earliest < latest, got {w!r}")
     pushes = sets.get("perturbation")
     if not isinstance(pushes, list) or not pushes or not all(
-            isinstance(t, dict) and isinstance(t.get("time"), int | float) for t in pushes):
-        raise _fail(where, prefix + "push_window", "needs a push in this condition's set "
-                    "(e.g. set = { perturbation = [{ time = 5.0, duration = 0.2, "
-                    "force = -50.0 }] })")
+            isinstance(t, dict) and isinstance(t.get("time"), int | float)
+            and not isinstance(t.get("time"), bool) for t in pushes):
+        raise _fail(where, prefix + "push_window", "needs a push with a time in this "
+                    "condition's set (e.g. set = { perturbation = [{ time = 5.0, duration = "
+                    f"0.2, force = -50.0 }}] }}), got perturbation = {pushes!r}")
+    lead = float(pushes[0]["time"]) - min(float(t["time"]) for t in pushes)
+    if w[0] - lead < 0.0:
+        raise _fail(where, prefix + "push_window", f"earliest {w[0]!r} s would move a push "
+                    f"{lead:g} s before the first listed one to before 0 s")
     return float(w[0]), float(w[1])
+
+
+def push_window_end(cond: Condition) -> float:
+    """The latest instant (s) at which any of a windowed condition's pushes ends."""
+    assert cond.push_window is not None
+    pushes = cond.set["perturbation"]
+    t0 = float(pushes[0]["time"])
+    return cond.push_window[1] + max(float(t["time"]) - t0 + float(t.get("duration", 0.0))
+                                     for t in pushes)
+
+
+def check_push_windows(obj: Objective, run_duration_s: float) -> None:
+    """Refuse a window whose pushes would end after the condition's run (its own duration, or
+    ``run_duration_s``): the generations that drew a late instant would walk unpushed."""
+    for i, c in enumerate(obj.conditions):
+        if c.push_window is None:
+            continue
+        dur = c.duration or run_duration_s
+        end = push_window_end(c)
+        if end > dur + 1e-9:  # rounding of the sum, not a margin
+            raise _fail(obj.source, f"condition[{i}].push_window",
+                        f"{list(c.push_window)!r}: its pushes may end at {end:g} s, after the "
+                        f"condition's {dur:g}-s run")
 
 
 def push_start(window: tuple[float, float], generation: int) -> float:
