@@ -54,15 +54,16 @@ def test_survives_a_slope_change_and_a_push(model, name):
 #: the targets (exogait.analysis.human.TARGETS) each shipped gait met when it was shipped
 #: (docs/validation.md, 20 s runs); a gait that loses one fails here
 #: uphill the targets are for information (docs/validation.md); these six held when the gait
-#: was shipped (the thirty-first session's human31-uphill-1.0-offsets-from-s263-s265, searched
-#: on with its initial posture's offsets, D71: its cadence, 119.0 steps/min, is above the band;
-#: the thirtieth and twenty-third sessions' gaits met the same six; the earlier uphill gaits and
+#: was shipped (the thirty-second session's human32-uphill-1.0-pushwindow2-from-s274-s277,
+#: searched with its initial posture's offsets, D71, under pushes at a new instant each
+#: generation, D72: its cadence, 118.6 steps/min, is above the band; the thirty-first,
+#: thirtieth and twenty-third sessions' gaits met the same six; the earlier uphill gaits and
 #: what each met: optimizations/README.md). Runs are deterministic, so a loss here is a changed
 #: gait or step.
 UPHILL_MET = ["trunk_lean_range_deg", "hip_min_in_stance_deg", "hip_max_in_swing_deg",
               "ankle_plantarflexion_at_toe_off_deg", "grf_min_before_first_peak_bw",
               "grf_trough_below_both_peaks"]
-UPHILL_COT = 8.257
+UPHILL_COT = 8.108
 FLAT_MET = [
         "trunk_lean_mean_deg", "trunk_lean_range_deg", "hip_min_in_stance_deg",
         "hip_max_in_swing_deg", "grf_first_peak_bw", "grf_min_before_first_peak_bw",
@@ -92,8 +93,8 @@ MET = {
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
-#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 and
-#: uphill-1.0 the thirty-first session's, the others the twenty-first session's
+#: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 the
+#: thirty-first session's, uphill-1.0 the thirty-second's, the others the twenty-first session's
 COT_AT_MOST = {"flat-0.9": 3.939 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
