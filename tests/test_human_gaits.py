@@ -82,20 +82,20 @@ MET = {
     # the objective with the stance knee band, D63, and the knee limit of D8) meets the stance
     # knee (23.2 deg); its second GRF peak is 0.996 BW, just short of the target
     "flat-1.0": [*FLAT_MET, "stance_knee_peak_deg"],
-    # flat-1.1 of the twenty-first session (human21-flat-1.1-push2-sig015-s173, searched under
-    # the objective with the stance knee band, D63) meets the stance knee (23.5 deg) and misses
-    # the second GRF peak (0.99 BW); its cadence, 97.2 steps/min, and its lowest GRF before the
-    # first peak, 0.51 BW (>= 0.5), are near their bands' edges: runs are deterministic and
-    # its variant's step is pinned by tests/test_golden.py, so a loss here is a changed gait
-    # or step
+    # flat-1.1 of the thirty-second session (human32-flat-1.1-offsets-pop24-from-s173-s279,
+    # searched under the objective with the stance knee band, D63, with its initial posture's
+    # offsets, D71) meets the stance knee (23.7 deg) and misses the second GRF peak (0.99 BW);
+    # its cadence, 97.9 steps/min, is near its band's edge: runs are deterministic and its
+    # variant's step is pinned by tests/test_golden.py, so a loss here is a changed gait or step
     "flat-1.1": [*FLAT_MET, "stance_knee_peak_deg", "cadence_steps_per_min"],
     "uphill-1.0": UPHILL_MET,
 }
 #: cost of transport (J/(kg m), summary.json) each gait had when shipped, +2 %: no silent
 #: regression of the energy cost (the target, 3.5 at flat-1.0, is not reached: docs/validation.md);
 #: every gait shipped under the knee limit of the seventeenth session (D8): flat-0.9 the
-#: thirty-first session's, uphill-1.0 the thirty-second's, the others the twenty-first session's
-COT_AT_MOST = {"flat-0.9": 3.939 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.460 * 1.02,
+#: thirty-first session's, uphill-1.0 and flat-1.1 the thirty-second's, flat-1.0 the
+#: twenty-first session's
+COT_AT_MOST = {"flat-0.9": 3.939 * 1.02, "flat-1.0": 4.075 * 1.02, "flat-1.1": 4.474 * 1.02,
                "uphill-1.0": UPHILL_COT * 1.02}
 
 
