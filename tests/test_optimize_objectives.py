@@ -113,15 +113,20 @@ def test_reseeded_noise_is_the_seed_plus_the_generation():
                                                                                seed=3)))["J2"]
 
 
-def test_a_reseeded_run_resumes_to_the_same_result(tmp_path):
-    obj = tmp_path / "noisy.toml"
-    obj.write_text(NOISY.format(reseed="reseed = true", seed=3))
+def _assert_resumes_as_uninterrupted(tmp_path, objective_text: str) -> None:
+    """Three generations in one go and two then resumed to three give the same history."""
+    obj = tmp_path / "objective.toml"
+    obj.write_text(objective_text)
     whole, part = tmp_path / "whole", tmp_path / "part"
     run_optimize(out_dir=whole, objective=str(obj), **{**KW, "max_generations": 3})
     run_optimize(out_dir=part, objective=str(obj), **KW)
     run_optimize(out_dir=None, objective=str(obj), **{**KW, "max_generations": 3,
                                                       "resume_dir": part})
     assert (whole / "history.csv").read_bytes() == (part / "history.csv").read_bytes()
+
+
+def test_a_reseeded_run_resumes_to_the_same_result(tmp_path):
+    _assert_resumes_as_uninterrupted(tmp_path, NOISY.format(reseed="reseed = true", seed=3))
 
 
 class _Recording:
@@ -200,11 +205,5 @@ def test_a_run_with_a_push_window_is_not_elitist(tmp_path):
 def test_a_run_with_a_push_window_resumes_to_the_same_result(tmp_path):
     """Each generation's push instant follows from the generation alone, so a run stopped
     after two generations and resumed scores the third as an uninterrupted run does (D72)."""
-    obj = tmp_path / "pushed.toml"
-    obj.write_text(PUSHED.format(window="push_window = [0.05, 0.2]", time=0.1))
-    whole, part = tmp_path / "whole", tmp_path / "part"
-    run_optimize(out_dir=whole, objective=str(obj), **{**KW, "max_generations": 3})
-    run_optimize(out_dir=part, objective=str(obj), **KW)
-    run_optimize(out_dir=None, objective=str(obj), **{**KW, "max_generations": 3,
-                                                      "resume_dir": part})
-    assert (whole / "history.csv").read_bytes() == (part / "history.csv").read_bytes()
+    _assert_resumes_as_uninterrupted(tmp_path, PUSHED.format(
+        window="push_window = [0.05, 0.2]", time=0.1))

@@ -100,7 +100,8 @@ class Scenario:
     #: motor noise: (sd added to each excitation, sd per unit of excitation, seed); zeros: none
     noise: tuple[float, float, int] = (0.0, 0.0, 0)
     #: whether ``exogait optimize`` searches the initial posture's offsets too (D71; the
-    #: offsets in the parameter set apply in every run; zero but in the uphill-1.0 set)
+    #: offsets in the parameter set apply in every run; zero but in the flat-0.9, flat-1.1
+    #: and uphill-1.0 sets)
     search_initial_offsets: bool = False
 
 

@@ -132,8 +132,8 @@ def initial_state_vector(model: Model, scenario: Scenario, params: np.ndarray) -
     flat-ground clearance). On a slope the linear velocity is turned along the slope.
     Activations start at the reflex controller's first excitations (at least a_min; without the
     scenario's motor noise), with fibre lengths in static equilibrium. The posture's offsets in
-    ``params`` (``offset_*``, D71; zero but in the flat-0.9 and uphill-1.0 sets) are added to
-    the reference angles first.
+    ``params`` (``offset_*``, D71; zero but in the flat-0.9, flat-1.1 and uphill-1.0 sets) are added
+    to the reference angles first.
     """
     v0 = scenario.initial_state["values"]
     d0 = scenario.initial_state["velocities"]
